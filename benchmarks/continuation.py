@@ -18,11 +18,11 @@ import numpy as np
 
 
 def reference_branches():
-    from railhunt.analysis.continuation import continue_periodic_orbits
-    from railhunt.analysis.hopf import continue_from_hopf, hopf_point
-    from railhunt.analysis.periodic import ShootingProblem, coordinate_section, find_periodic_orbit
-    from railhunt.analysis.systems import hopf_snlc_rhs
-    from railhunt.analysis.systems_periodic import (cubic_wheelset_args, cubic_wheelset_jac, cubic_wheelset_rhs,
+    from railhunt.dynamics.continuation import continue_periodic_orbits
+    from railhunt.dynamics.hopf import continue_from_hopf, hopf_point
+    from railhunt.dynamics.periodic import ShootingProblem, coordinate_section, find_periodic_orbit
+    from railhunt.dynamics.systems import hopf_snlc_rhs
+    from railhunt.dynamics.systems_periodic import (cubic_wheelset_args, cubic_wheelset_jac, cubic_wheelset_rhs,
                                                     hopf_snlc_jac)
 
     out = {}
@@ -46,7 +46,7 @@ def reference_branches():
 
 
 def wagon(points, workers):
-    from railhunt.analysis.wagon_continuation import wagon_branch, wagon_start_orbit
+    from railhunt.studies.wagon_continuation import wagon_branch, wagon_start_orbit
     from railhunt.vehicle.wagon import WagonModel
 
     model = WagonModel()

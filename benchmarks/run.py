@@ -11,7 +11,7 @@ import time
 import numba
 import numpy as np
 
-from railhunt.analysis.simulate import simulate
+from railhunt.studies.simulate import simulate
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.wagon import WagonModel

@@ -2,7 +2,7 @@
 import numpy as np
 import xarray as xr
 
-from railhunt.analysis.simulate import BODIES, SimulationResult
+from railhunt.studies.simulate import BODIES, SimulationResult
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.parameters import load_parameters
 from railhunt.vehicle.wagon import carbody_map
@@ -41,7 +41,7 @@ def run(t, lateral=None, speed=25.0, lateral_force=None, vertical_force=25e3, st
 
 def limit_cycles(speeds, oscillation, offset, frequency_hz, status=None, safety=None):
     """A LimitCycleResult from per-body oscillation and offset arrays (body → values per speed) [m]."""
-    from railhunt.analysis.hunting import LimitCycleResult
+    from railhunt.studies.hunting import LimitCycleResult
 
     n = len(speeds)
     osc = np.column_stack([np.asarray(oscillation[b], dtype=float) for b in BODIES])

@@ -1,13 +1,13 @@
-"""railhunt.analysis.bifurcation on r' = μr + r³ − r⁵: coexisting origin and large cycle for
+"""railhunt.dynamics.bifurcation on r' = μr + r³ − r⁵: coexisting origin and large cycle for
 −1/4 < μ < 0 (closed form: cycles r² = (1 ± sqrt(1 + 4μ))/2; Strogatz 2015 §8.2)."""
 import math
 
 import numpy as np
 import pytest
 
-from railhunt.analysis.bifurcation import (BifurcationDiagram, attractor_levels, bifurcation_diagram,
+from railhunt.dynamics.bifurcation import (BifurcationDiagram, attractor_levels, bifurcation_diagram,
                                            local_maxima)
-from railhunt.analysis.systems import hopf_snlc_cycle_radius, hopf_snlc_rhs, rk4_fixed
+from railhunt.dynamics.systems import hopf_snlc_cycle_radius, hopf_snlc_rhs, rk4_fixed
 
 OMEGA = 2 * math.pi
 DT = 0.01

@@ -1,12 +1,12 @@
-"""railhunt.analysis.chaos: Lyapunov exponents, Poincaré sections and the classification of motion."""
+"""railhunt.dynamics.chaos: Lyapunov exponents, Poincaré sections and the classification of motion."""
 import math
 
 import numpy as np
 import pytest
 
-from railhunt.analysis.chaos import (classify_motion, count_distinct_points, largest_lyapunov,
+from railhunt.dynamics.chaos import (classify_motion, count_distinct_points, largest_lyapunov,
                                      lyapunov_rk4, poincare_section, rk4_step)
-from railhunt.analysis.systems import (double_hopf_rhs, hopf_snlc_cycle_radius, hopf_snlc_rhs,
+from railhunt.dynamics.systems import (double_hopf_rhs, hopf_snlc_cycle_radius, hopf_snlc_rhs,
                                        lorenz_rhs, rk4_fixed)
 
 LORENZ = (10.0, 28.0, 8.0 / 3.0)

@@ -1,4 +1,4 @@
-"""railhunt.analysis.linear on the linear single wheelset (Wickens 1965).
+"""railhunt.dynamics.linear on the linear single wheelset (Wickens 1965).
 
 Equations (Wickens 1965; Garg & Dukkipati, "Dynamics of Railway Vehicle Systems", 1984, ch. 6;
 Wickens, "Fundamentals of Rail Vehicle Dynamics", 2003, ch. 2), linear creep, no spin creep, no
@@ -26,9 +26,9 @@ import math
 import numpy as np
 import pytest
 
-from railhunt.analysis.linear import eigen_analysis, jacobian, linear_critical_speed
-from railhunt.analysis.spectrum import klingel_frequency
-from railhunt.analysis.systems import lorenz_rhs, wheelset_matrix, wheelset_rhs
+from railhunt.dynamics.linear import eigen_analysis, jacobian, linear_critical_speed
+from railhunt.dynamics.spectrum import klingel_frequency
+from railhunt.dynamics.systems import lorenz_rhs, wheelset_matrix, wheelset_rhs
 
 # realistic numbers: wheelset of the Y25 wagon (model-notes Table 1: m = 1380 kg, Izz = 906 kg m²),
 # r0 = 0.46 m, b0 = 0.75 m, λ = 0.2, f11 = f22 = 1e7 N

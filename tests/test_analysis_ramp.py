@@ -1,12 +1,12 @@
-"""railhunt.analysis.ramp on the normal form r' = μr + r³ − r⁵ (subcritical Hopf at μ = 0, saddle
+"""railhunt.dynamics.ramp on the normal form r' = μr + r³ − r⁵ (subcritical Hopf at μ = 0, saddle
 node of limit cycles at μ = −1/4, closed form: 1 + 4μ = 0; Strogatz 2015 §8.2)."""
 import math
 
 import numpy as np
 import pytest
 
-from railhunt.analysis.ramp import bisect_saddle_node, detect_transition, ramp_saddle_node
-from railhunt.analysis.systems import (HOPF_SNLC_HOPF, HOPF_SNLC_SADDLE_NODE,
+from railhunt.dynamics.ramp import bisect_saddle_node, detect_transition, ramp_saddle_node
+from railhunt.dynamics.systems import (HOPF_SNLC_HOPF, HOPF_SNLC_SADDLE_NODE,
                                        hopf_snlc_cycle_radius, hopf_snlc_rhs, rk4_fixed)
 
 OMEGA = 2 * math.pi  # 1 Hz

@@ -1,10 +1,10 @@
-"""railhunt.analysis.spectrum: Welch dominant frequency and Klingel's kinematic frequency."""
+"""railhunt.dynamics.spectrum: Welch dominant frequency and Klingel's kinematic frequency."""
 import math
 
 import numpy as np
 import pytest
 
-from railhunt.analysis.spectrum import dominant_frequency, klingel_frequency
+from railhunt.dynamics.spectrum import dominant_frequency, klingel_frequency
 from railhunt.errors import RailhuntInputError
 
 

@@ -1,4 +1,4 @@
-"""railhunt.analysis.sweep: a Dask sweep equals the serial sweep; interrupted sweeps resume."""
+"""railhunt.dynamics.sweep: a Dask sweep equals the serial sweep; interrupted sweeps resume."""
 import math
 import os
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from railhunt.analysis.sweep import run_key, run_path, run_sweep
-from railhunt.analysis.systems import damped_oscillator_amplitude, damped_oscillator_task, failing_task
+from railhunt.dynamics.sweep import run_key, run_path, run_sweep
+from railhunt.dynamics.systems import damped_oscillator_amplitude, damped_oscillator_task, failing_task
 from railhunt.errors import RailhuntInputError
 
 # Forcing frequencies around the resonance of ω0 = 2π rad/s: the steady amplitude depends strongly on
@@ -157,7 +157,7 @@ def test_strings_of_every_run_survive_the_combined_file(tmp_path):
 def test_a_scheduler_that_does_not_answer_is_an_input_error_and_leaves_dask_alone(address, tmp_path):
     import dask
 
-    from railhunt.analysis.sweep import connect_scheduler
+    from railhunt.dynamics.sweep import connect_scheduler
 
     before = dask.config.get("scheduler", None)
     with pytest.raises(RailhuntInputError, match="Dask scheduler"):

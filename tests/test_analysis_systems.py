@@ -1,10 +1,10 @@
-"""railhunt.analysis.systems: compiled kernels agree with their Python twins; closed forms hold."""
+"""railhunt.dynamics.systems: compiled kernels agree with their Python twins; closed forms hold."""
 import math
 
 import numpy as np
 import pytest
 
-from railhunt.analysis import systems
+from railhunt.dynamics import systems
 
 
 @pytest.mark.parametrize("rhs, x, args", [

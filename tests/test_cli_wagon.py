@@ -166,7 +166,7 @@ def test_ctrl_c_in_simulate_is_one_line_and_resume_continues(tmp_path):
     t = ds["time"].values
     assert t[0] == 0 and t[-1] == pytest.approx(6.0) and np.allclose(np.diff(t), 5e-3)
     # the same run without the interruption: identical states (the chunks restart where they ended)
-    from railhunt.analysis.simulate import simulate
+    from railhunt.studies.simulate import simulate
 
     whole = simulate(speed=25.0, duration=6.0, perturb_y=0.005, method="rk4", dt=5e-5)
     np.testing.assert_array_equal(ds["wheelset1_y"].values, whole.lateral("wheelset1"))

@@ -1,16 +1,16 @@
 """Shooting, Floquet multipliers, pseudo-arclength continuation and Hopf branch switching on
-reference systems with known answers (railhunt.analysis.periodic, .continuation, .hopf)."""
+reference systems with known answers (railhunt.dynamics.periodic, .continuation, .hopf)."""
 import math
 
 import numpy as np
 import pytest
 
-from railhunt.analysis.continuation import Branch, continue_branch, continue_periodic_orbits
-from railhunt.analysis.hopf import continue_from_hopf, hopf_point
-from railhunt.analysis.periodic import (ShootingProblem, coordinate_section, find_periodic_orbit,
+from railhunt.dynamics.continuation import Branch, continue_branch, continue_periodic_orbits
+from railhunt.dynamics.hopf import continue_from_hopf, hopf_point
+from railhunt.dynamics.periodic import (ShootingProblem, coordinate_section, find_periodic_orbit,
                                         floquet_split, orbit_from_trajectory)
-from railhunt.analysis.systems import hopf_snlc_cycle_radius, hopf_snlc_rhs, wheelset_matrix
-from railhunt.analysis.systems_periodic import (CUBIC_WHEELSET, cubic_wheelset_args, cubic_wheelset_jac,
+from railhunt.dynamics.systems import hopf_snlc_cycle_radius, hopf_snlc_rhs, wheelset_matrix
+from railhunt.dynamics.systems_periodic import (CUBIC_WHEELSET, cubic_wheelset_args, cubic_wheelset_jac,
                                                 cubic_wheelset_rhs, floquet_test_multipliers, floquet_test_rhs,
                                                 hopf_snlc_jac, van_der_pol_jac, van_der_pol_period_large,
                                                 van_der_pol_period_small, van_der_pol_rhs)
@@ -132,7 +132,7 @@ def hopf_branch():
 
 
 def test_hopf_normal_form_fold_of_cycles(hopf_branch):
-    # r' = μr + r³ − r⁵ (railhunt.analysis.systems): the stable and unstable cycles meet at
+    # r' = μr + r³ − r⁵ (railhunt.dynamics.systems): the stable and unstable cycles meet at
     # μ = −1/4, r² = 1/2 (1 + 4μ = 0); the bordered Newton solve must find it within 1e-6.
     _, _, br = hopf_branch
     folds = br.folds()
@@ -201,7 +201,7 @@ def test_branch_outputs(tmp_path, hopf_branch):
 
 # --- period doubling and torus with closed-form multipliers ---------------------------------------
 def test_period_doubling_and_torus_located():
-    # railhunt.analysis.systems_periodic.floquet_test_rhs: multipliers −e^((μ − μ_pd)T) and
+    # railhunt.dynamics.systems_periodic.floquet_test_rhs: multipliers −e^((μ − μ_pd)T) and
     # e^((μ − μ_ns)T ± iνT) exactly: period doubling at μ_pd, torus at μ_ns with angle νT.
     mu_pd, mu_ns, nu, omega = 0.5, 1.0, 0.3, 1.0
     pb = ShootingProblem(floquet_test_rhs, lambda mu: (mu, mu_pd, mu_ns, nu, omega), 6,

@@ -13,12 +13,12 @@ import xarray as xr
 matplotlib.use("Agg")
 from matplotlib.lines import Line2D  # noqa: E402
 
-from railhunt import plots_chaos, plots_hunting, plots_vehicle  # noqa: E402
-from railhunt.analysis.hunting import SaddleNodeResult  # noqa: E402
-from railhunt.analysis.linear import linear_critical_speed  # noqa: E402
-from railhunt.analysis.simulate import BODIES  # noqa: E402
-from railhunt.analysis.systems import wheelset_matrix  # noqa: E402
-from railhunt.analysis.wagon_chaos import ChaosScanResult, DivergenceResult  # noqa: E402
+from railhunt.plots import chaos as plots_chaos, hunting as plots_hunting, vehicle as plots_vehicle  # noqa: E402
+from railhunt.studies.hunting import SaddleNodeResult  # noqa: E402
+from railhunt.dynamics.linear import linear_critical_speed  # noqa: E402
+from railhunt.studies.simulate import BODIES  # noqa: E402
+from railhunt.dynamics.systems import wheelset_matrix  # noqa: E402
+from railhunt.studies.wagon_chaos import ChaosScanResult, DivergenceResult  # noqa: E402
 from railhunt.report.tables import sweep_table  # noqa: E402
 import synthetic  # noqa: E402
 
@@ -193,7 +193,7 @@ def test_eigenvalue_figure():
         return wheelset_matrix(v, **WS, k_y=8.6e5, k_psi=1.78e6)
 
     res = linear_critical_speed(jac, 5.0, 150.0, n_grid=30, min_frequency_hz=0.3, state_names=NAMES)
-    from railhunt.analysis.hunting import mode_body
+    from railhunt.studies.hunting import mode_body
 
     res.dominant_body = mode_body(res.mode, NAMES)
     assert res.status == "ok" and res.dominant_body == "wheelset1"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from railhunt.analysis.hunting import (HUNTING_THRESHOLD, LimitCycleResult, limit_cycles, linear_stability)
-from railhunt.analysis.simulate import BODIES
+from railhunt.studies.hunting import (HUNTING_THRESHOLD, LimitCycleResult, limit_cycles, linear_stability)
+from railhunt.studies.simulate import BODIES
 
 
 def _synthetic(speeds, osc_by_body, status=None):

@@ -1,10 +1,10 @@
-"""Running-safety quantities (railhunt.analysis.safety) against closed forms and the standards' numbers."""
+"""Running-safety quantities (railhunt.studies.safety) against closed forms and the standards' numbers."""
 import math
 
 import numpy as np
 import pytest
 
-from railhunt.analysis import safety
+from railhunt.studies import safety
 import synthetic
 
 

@@ -1,4 +1,4 @@
-"""Tests of the wagon studies (railhunt.analysis.studies): frequency versus speed, the bifurcation
+"""Tests of the wagon studies (railhunt.studies.studies): frequency versus speed, the bifurcation
 diagram on and off the limit cycle, and the impact-stiffness study (seed §4.3–4.4)."""
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from railhunt.analysis import studies as S
-from railhunt.analysis.hunting import LimitCycleResult
-from railhunt.analysis.simulate import BODIES, simulate
+from railhunt.dynamics import studies as S
+from railhunt.studies.hunting import LimitCycleResult
+from railhunt.studies.simulate import BODIES, simulate
 from railhunt.vehicle.parameters import load_parameters
 from railhunt.vehicle.wagon import WagonModel
 
@@ -161,7 +161,7 @@ def test_kclear_hardly_changes_critical_speed():
 def test_sensitivity_varies_only_the_formulation_s_own_assumptions():
     # contact.rigid_spreading_load shapes only the rigid table, contact.normal_damping only the
     # elastic contact: each formulation's study varies its own and never the other's
-    from railhunt.analysis.sensitivity import variants
+    from railhunt.studies.sensitivity import variants
 
     for form, own, other in (("elastic", "contact.normal_damping", "contact.rigid_spreading_load"),
                              ("rigid", "contact.rigid_spreading_load", "contact.normal_damping")):

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from railhunt.analysis.simulate import BODIES, simulate
+from railhunt.studies.simulate import BODIES, simulate
 from railhunt.errors import RailhuntInputError
 from railhunt.solver import integrate
 from railhunt.vehicle import kernel as K

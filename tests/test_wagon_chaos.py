@@ -1,4 +1,4 @@
-"""railhunt.analysis.wagon_chaos: the wagon's Lyapunov exponents, Poincaré sections and classes.
+"""railhunt.studies.wagon_chaos: the wagon's Lyapunov exponents, Poincaré sections and classes.
 
 The fast tests start on the 30 m/s limit cycle reached cheaply with the split integrator (the final
 state of an "rk4_split" run is a valid state of the rate formulation: the split hook writes the
@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from railhunt.analysis.chaos import LyapunovResult
-from railhunt.analysis.hunting import _params_json, model_from_json
-from railhunt.analysis.simulate import simulate
-from railhunt.analysis.spectrum import dominant_frequency
-from railhunt.analysis.wagon_chaos import (LYAPUNOV_TOL, ChaosScanResult, MotionResult, _aligned_estimate,
+from railhunt.dynamics.chaos import LyapunovResult
+from railhunt.studies.hunting import _params_json, model_from_json
+from railhunt.studies.simulate import simulate
+from railhunt.dynamics.spectrum import dominant_frequency
+from railhunt.studies.wagon_chaos import (LYAPUNOV_TOL, ChaosScanResult, MotionResult, _aligned_estimate,
                                            chaos_scan, divergence_speed, motion_at_speed)
 from railhunt.errors import RailhuntInputError
 

@@ -1,4 +1,4 @@
-"""The wagon's branch of hunting cycles (railhunt.analysis.wagon_continuation) and `railhunt continue`.
+"""The wagon's branch of hunting cycles (railhunt.studies.wagon_continuation) and `railhunt continue`.
 
 The wagon runs are slow (a settling simulation and Newton iterations on 80 unknowns): marked slow,
 except the command's input checks.
@@ -36,8 +36,8 @@ def test_wagon_start_orbit_at_30_m_s(wagon):
     # The settled cycle of a simulation at 30 m/s, converged by Newton: a periodic orbit of the same
     # flow map (residual below the tolerance), stable, with the simulation's amplitude (the run has
     # settled: the leading multiplier is < 1) within a few per cent.
-    from railhunt.analysis.simulate import simulate
-    from railhunt.analysis.wagon_continuation import wagon_start_orbit
+    from railhunt.studies.simulate import simulate
+    from railhunt.studies.wagon_continuation import wagon_start_orbit
 
     st = wagon_start_orbit(wagon, 30.0, settle=20.0)
     orb = st.orbit

@@ -12,9 +12,9 @@ from railhunt.errors import RailhuntInputError
 __version__ = "0.1.0"
 
 _LAZY = {
-    "simulate": ("railhunt.analysis.simulate", "simulate"),
-    "critical_speeds": ("railhunt.analysis.hunting", "critical_speeds"),
-    "limit_cycles": ("railhunt.analysis.hunting", "limit_cycles"),
+    "simulate": ("railhunt.studies.simulate", "simulate"),
+    "critical_speeds": ("railhunt.studies.hunting", "critical_speeds"),
+    "limit_cycles": ("railhunt.studies.hunting", "limit_cycles"),
     "load_parameters": ("railhunt.vehicle.parameters", "load_parameters"),
     "WagonModel": ("railhunt.vehicle.wagon", "WagonModel"),
 }

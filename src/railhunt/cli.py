@@ -432,7 +432,7 @@ def _scheduler(stack, scheduler: Optional[str], connect_timeout: float, workers:
         return scheduler
     if workers is not None:
         raise RailhuntInputError("--workers sizes the local cluster; a scheduler given by --scheduler has its own workers")
-    from railhunt.analysis.sweep import connect_scheduler
+    from railhunt.dynamics.sweep import connect_scheduler
 
     client = connect_scheduler(scheduler, timeout=connect_timeout)
     stack.callback(client.close)
@@ -519,7 +519,7 @@ def simulate_command(
     up to the stop, says when, where and why, and exits with code 1. Ctrl-C keeps a checkpoint
     in --out; --resume continues from it.
     """
-    from railhunt.analysis.simulate import simulate
+    from railhunt.studies.simulate import simulate
 
     if dt is not None and rtol is not None:
         raise RailhuntInputError("give either --dt (fixed step) or --rtol (adaptive), not both")
@@ -533,7 +533,7 @@ def simulate_command(
         dt = 5e-5
     if not (np.isfinite(output_rate) and output_rate > 0):
         raise RailhuntInputError(f"--output-rate must be > 0 [Hz], got {output_rate:g}")
-    from railhunt.analysis.simulate import FIGURES
+    from railhunt.studies.simulate import FIGURES
     from railhunt.text import plain, speed_text
 
     p = _parameters(params, settings, contact)
@@ -614,7 +614,7 @@ def _sweep_progress(label: str):
 
 
 def _save_fig(fig, path: Path):
-    from railhunt.plots_vehicle import save_figure
+    from railhunt.plots.vehicle import save_figure
 
     save_figure(fig, path)
 
@@ -638,8 +638,8 @@ def sweep_command(
     """
     import contextlib
 
-    from railhunt.analysis.hunting import limit_cycles
-    from railhunt.analysis.simulate import positive_values, write_netcdf_atomic
+    from railhunt.studies.hunting import limit_cycles
+    from railhunt.studies.simulate import positive_values, write_netcdf_atomic
 
     v = np.asarray(positive_values("--speeds", _parse_speeds(speeds), "m/s"))
     _positive("--duration", duration, "s")
@@ -689,8 +689,8 @@ def critical_speed_command(
     import contextlib
     import json
 
-    from railhunt.analysis.hunting import critical_speeds
-    from railhunt.analysis.simulate import write_text_atomic
+    from railhunt.studies.hunting import critical_speeds
+    from railhunt.studies.simulate import write_text_atomic
 
     p = _parameters(params, settings, contact)
     out = _out_dir(out)
@@ -798,7 +798,7 @@ def continue_command(
     for name, v in (("--dt", dt), ("--ds-max", ds_max), ("--tol", tol), ("--settle", settle)):
         if v is not None and not (np.isfinite(v) and v > 0):
             raise RailhuntInputError(f"{name} must be a positive number, got {v:g}")
-    from railhunt.analysis.wagon_continuation import wagon_branch
+    from railhunt.studies.wagon_continuation import wagon_branch
     from railhunt.fileio import write_netcdf_atomic, write_text_atomic
     from railhunt.vehicle.parameters import load_parameters
 

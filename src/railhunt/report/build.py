@@ -110,7 +110,7 @@ class _Builder:
         self.store: dict = {}
 
     def fig(self, section: Section, fig, name: str, caption: str):
-        from railhunt.plots_vehicle import save_figure
+        from railhunt.plots.vehicle import save_figure
 
         save_figure(fig, self.out / name)
         section.figures.append((name, caption))
@@ -143,7 +143,7 @@ class _Builder:
         self.fig(s, table.plot(), "contact.png", "Contact geometry table (Δr, contact angles, roll, Hertz axes, f11, contact points)")
 
     def critical(self, s: Section):
-        from railhunt.analysis.hunting import critical_speeds
+        from railhunt.studies.hunting import critical_speeds
 
         res = critical_speeds(self.params, quick=self.quick, scheduler=self.scheduler,
                               out_dir=self.data / "critical_sweep")
@@ -166,8 +166,8 @@ class _Builder:
                  "Damping ratio and frequency of the hunting modes versus speed (linearised, friction sticking)")
 
     def sweep(self, s: Section):
-        from railhunt.analysis.hunting import limit_cycles
-        from railhunt.analysis.simulate import write_netcdf_atomic
+        from railhunt.studies.hunting import limit_cycles
+        from railhunt.studies.simulate import write_netcdf_atomic
 
         speeds = np.arange(2.0, 56.0 + 1e-9, 2.0) if self.quick else np.arange(1.0, 57.0 + 1e-9, 1.0)
         res = limit_cycles(speeds, self.params, duration=20.0 if self.quick else 25.0, scheduler=self.scheduler,
@@ -202,7 +202,7 @@ class _Builder:
                                                     "(seed Fig. 11 shows max |y|, the two together)")
 
     def frequency(self, s: Section):
-        from railhunt.analysis import studies
+        from railhunt.dynamics import studies
 
         res = studies.frequency_versus_speed(self.store["sweep"], self.params)
         self.store["frequency"] = res
@@ -210,7 +210,7 @@ class _Builder:
         self.fig(s, res.plot(), "frequency.png", "Dominant frequency of bogie 2 versus speed, with Klingel's (seed Fig. 17)")
 
     def bifurcation(self, s: Section):
-        from railhunt.analysis import studies
+        from railhunt.dynamics import studies
 
         speeds = np.arange(10.0, 56.0 + 1e-9, 2.0 if self.quick else 1.0)
         res = studies.bifurcation_diagram(speeds, self.params, scheduler=self.scheduler,
@@ -222,7 +222,7 @@ class _Builder:
         self.fig(s, res.plot(), "bifurcation.png", "Local maxima of bogie 2's lateral displacement, runs started on and off the large cycle")
 
     def chaos(self, s: Section):
-        from railhunt.analysis import wagon_chaos
+        from railhunt.dynamics import wagon_chaos
 
         if self.quick:
             speeds = [30.0, 46.0, 52.0, 56.0]
@@ -253,13 +253,13 @@ class _Builder:
         s.text.append(plain(div.message) + ".")
         self.fig(s, div.plot(), "divergence.png", "Runs near the seed's divergence speed, per time step")
         if "bifurcation" in self.store:
-            from railhunt import plots_hunting
+            from railhunt.plots import hunting as plots_hunting
 
             self.fig(s, plots_hunting.plot_classes_on_bifurcation(self.store["bifurcation"], res),
                      "bifurcation_classes.png", "Bifurcation diagram with the class of motion at every scanned speed")
 
     def kclear(self, s: Section):
-        from railhunt.analysis import studies
+        from railhunt.dynamics import studies
 
         kw = dict(ramp_rate=0.05, refine_tol=0.25, refine_duration=20.0, duration=20.0) if self.quick else {}
         res = studies.impact_stiffness_study(params=self.params, scheduler=self.scheduler,
@@ -273,7 +273,7 @@ class _Builder:
             self.fig(s, res.plot(kind), name, cap)
 
     def sensitivity(self, s: Section):
-        from railhunt.analysis.sensitivity import sensitivity_study
+        from railhunt.studies.sensitivity import sensitivity_study
 
         res = sensitivity_study(self.params, quick=self.quick, scheduler=self.scheduler,
                                 out_dir=self.data / "sensitivity")
@@ -293,7 +293,7 @@ class _Builder:
         self.fig(s, res.plot(), "sensitivity.png", "Sensitivity of the critical speeds to the assumed parameters")
 
     def run25(self, s: Section):
-        from railhunt.analysis.simulate import simulate
+        from railhunt.studies.simulate import simulate
 
         r = simulate(self.params, speed=25.0, duration=20.0 if self.quick else 25.0, method="rk4", dt=5e-5)
         r.save(self.data / "run_25ms", plots=False)

@@ -26,7 +26,7 @@ def _largest_offset(offsets, bodies) -> str:
 
 
 def sweep_table(res) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of a limit-cycle sweep (:class:`~railhunt.analysis.hunting.LimitCycleResult`).
+    """Header and rows of a limit-cycle sweep (:class:`~railhunt.studies.hunting.LimitCycleResult`).
 
     Per speed (m/s and km/h): the oscillation amplitude of every body (half the peak-to-peak lateral
     motion over the last seconds), the largest offset (the centre of a body's motion, where dry
@@ -34,7 +34,7 @@ def sweep_table(res) -> tuple[list[str], list[list[str]]]:
     the wagon hunts), the running-safety maxima (Y/Q and |ΣY| as 2 m means, bogie-frame and carbody
     lateral accelerations) with the limits in the header, and the kind of hunting.
     """
-    from railhunt.analysis.simulate import BODIES
+    from railhunt.studies.simulate import BODIES
 
     nadal = _limit(res.safety_column("nadal_limit"))
     prud = _limit(res.safety_column("prudhomme_limit"))

@@ -1,4 +1,4 @@
-"""railhunt.analysis — model-independent stability machinery.
+"""railhunt.dynamics — model-independent stability machinery.
 
 Every analysis takes plain callables, so the wagon-specific analyses are thin wrappers:
 
@@ -20,20 +20,20 @@ function                    what the wagon wrapper supplies
 ==========================  ==================================================================
 
 Reference systems with known answers (for tests and for trying an analysis) are in
-:mod:`railhunt.analysis.systems`. Results are dataclasses with ``status``, ``message``,
-``to_xarray()`` and ``plot()`` (drawn by :mod:`railhunt.plots_analysis`).
+:mod:`railhunt.dynamics.systems`. Results are dataclasses with ``status``, ``message``,
+``to_xarray()`` and ``plot()`` (drawn by :mod:`railhunt.plots.dynamics`).
 """
-from railhunt.analysis.bifurcation import (BifurcationDiagram, attractor_levels,
+from railhunt.dynamics.bifurcation import (BifurcationDiagram, attractor_levels,
                                            bifurcation_diagram, local_maxima)
-from railhunt.analysis.chaos import (LyapunovResult, MotionClass, PoincareSection,
+from railhunt.dynamics.chaos import (LyapunovResult, MotionClass, PoincareSection,
                                      classify_motion, count_distinct_points, largest_lyapunov,
                                      lyapunov_rk4, poincare_section, rk4_step)
-from railhunt.analysis.linear import (EigenAnalysis, LinearStabilityResult, eigen_analysis,
+from railhunt.dynamics.linear import (EigenAnalysis, LinearStabilityResult, eigen_analysis,
                                       jacobian, linear_critical_speed, track_eigenvalues)
-from railhunt.analysis.ramp import (BisectionResult, RampResult, RampRun, bisect_saddle_node,
+from railhunt.dynamics.ramp import (BisectionResult, RampResult, RampRun, bisect_saddle_node,
                                     detect_transition, envelope, ramp_saddle_node)
-from railhunt.analysis.spectrum import DominantFrequency, dominant_frequency, klingel_frequency
-from railhunt.analysis.sweep import SweepResult, run_key, run_path, run_sweep
+from railhunt.dynamics.spectrum import DominantFrequency, dominant_frequency, klingel_frequency
+from railhunt.dynamics.sweep import SweepResult, run_key, run_path, run_sweep
 
 __all__ = [
     "BifurcationDiagram", "attractor_levels", "bifurcation_diagram", "local_maxima",

@@ -90,7 +90,7 @@ class LyapunovResult:
         )
 
     def plot(self, ax=None, **kwargs):
-        from railhunt.plots_analysis import plot_lyapunov
+        from railhunt.plots.dynamics import plot_lyapunov
 
         return plot_lyapunov(self, ax=ax, **kwargs)
 
@@ -357,7 +357,7 @@ class PoincareSection:
         )
 
     def plot(self, x: int, y: int, ax=None, **kwargs):
-        from railhunt.plots_analysis import plot_poincare
+        from railhunt.plots.dynamics import plot_poincare
 
         return plot_poincare(self, x, y, ax=ax, **kwargs)
 
@@ -479,7 +479,7 @@ class MotionClass:
                                  "status": self.status, "message": self.message})
 
     def plot(self, ax=None, **kwargs):
-        from railhunt.plots_analysis import plot_motion_class
+        from railhunt.plots.dynamics import plot_motion_class
 
         return plot_motion_class(self, ax=ax, **kwargs)
 

@@ -55,8 +55,8 @@ def sensitivity_task(index, *, variants_json: str, quick: bool):
     """One variant: linear critical speed, sweep onset, ramp estimate (an xarray.Dataset)."""
     import xarray as xr
 
-    from railhunt.analysis.hunting import limit_cycles, linear_stability, ramp_collapse_speed
-    from railhunt.analysis.simulate import simulate
+    from railhunt.studies.hunting import limit_cycles, linear_stability, ramp_collapse_speed
+    from railhunt.studies.simulate import simulate
     from railhunt.vehicle.wagon import WagonModel
 
     p = from_dict(json.loads(variants_json)[int(index)], source="sensitivity variant")
@@ -102,7 +102,7 @@ class SensitivityResult:
         return ds
 
     def plot(self):
-        from railhunt import plots_hunting
+        from railhunt.plots import hunting as plots_hunting
 
         return plots_hunting.plot_sensitivity(self)
 
@@ -112,7 +112,7 @@ def sensitivity_study(params: WagonParameters | None = None, *, quick: bool = Fa
     """Run every variant (in parallel) and collect the critical speeds."""
     import tempfile
 
-    from railhunt.analysis.sweep import run_sweep
+    from railhunt.dynamics.sweep import run_sweep
 
     vs = variants(params, assumptions)
     vjson = json.dumps([to_dict(v[3]) for v in vs], sort_keys=True)

@@ -8,8 +8,8 @@ on the section (Kuznetsov 2004, §3.4–3.5; Seydel 2010, §7.6.1). :func:`conti
 corrects the first orbit at arclength ε along that tangent and continues from there.
 
 The Hopf point comes from the existing eigenvalue analysis
-(:func:`railhunt.analysis.linear.linear_critical_speed` on Jacobians by
-:func:`railhunt.analysis.linear.jacobian`).
+(:func:`railhunt.dynamics.linear.linear_critical_speed` on Jacobians by
+:func:`railhunt.dynamics.linear.jacobian`).
 """
 from __future__ import annotations
 
@@ -19,8 +19,8 @@ from typing import Callable
 
 import numpy as np
 
-from railhunt.analysis.continuation import Branch, PeriodicBranchProblem, SpecialPoint, continue_branch
-from railhunt.analysis.linear import jacobian, linear_critical_speed
+from railhunt.dynamics.continuation import Branch, PeriodicBranchProblem, SpecialPoint, continue_branch
+from railhunt.dynamics.linear import jacobian, linear_critical_speed
 
 __all__ = ["HopfPoint", "hopf_point", "hopf_tangent", "continue_from_hopf"]
 
@@ -77,9 +77,9 @@ def hopf_point(rhs, args_of: Callable, equilibrium_of: Callable, p_lo: float, p_
     p_lo, p_hi : float
         Parameter range searched.
     scale : array_like, optional
-        State scales for the finite-difference Jacobian (:func:`railhunt.analysis.linear.jacobian`).
+        State scales for the finite-difference Jacobian (:func:`railhunt.dynamics.linear.jacobian`).
     n_grid, min_frequency_hz, max_frequency_hz, neutral_tol
-        As for :func:`railhunt.analysis.linear.linear_critical_speed`.
+        As for :func:`railhunt.dynamics.linear.linear_critical_speed`.
     state_names : sequence of str, optional
 
     Returns
@@ -131,7 +131,7 @@ def continue_from_hopf(shooting, hopf: HopfPoint, *, ds: float = 0.05, measure_e
         Scaled arclength of the first step: roughly the first orbit's amplitude in units of the
         state scales.
     **kwargs
-        Passed to :func:`railhunt.analysis.continuation.continue_branch` (ds_max, p_min, p_max,
+        Passed to :func:`railhunt.dynamics.continuation.continue_branch` (ds_max, p_min, p_max,
         max_points, ...).
 
     Returns

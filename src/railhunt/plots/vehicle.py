@@ -76,7 +76,7 @@ def save_figure(fig, path, dpi: int = 110) -> Path:
 
 def plot_lateral(result, ax=None):
     """Lateral displacement of every body versus time [mm]."""
-    from railhunt.analysis.simulate import BODIES
+    from railhunt.studies.simulate import BODIES
 
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True) if ax is None else (ax.figure, [ax] * 3)
     for b in BODIES:
@@ -144,7 +144,7 @@ def plot_primary_loops(result, last: float = 5.0, wheelsets=(2, 4), side: str = 
 def plot_safety(result):
     """Running safety of a run: Y/Q per wheel against Nadal's limit, ΣY per axle (2 m mean) against
     Prud'homme's, and the lateral accelerations of the bogie frames and the carbody."""
-    from railhunt.analysis import safety
+    from railhunt.studies import safety
 
     sf = result.safety(None)
     fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)

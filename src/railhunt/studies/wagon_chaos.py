@@ -3,14 +3,14 @@
 Seed §4.2: "after about 52 m/s oscillations are chaotic. These chaotic motions diverge at a speed of
 about 56.3 m/s with a time step of 5.0E-5 sec ... Chaotic behaviour appears around 42 m/s and after
 52 m/s." This module measures the same things on railhunt's wagon with the generic machinery of
-:mod:`railhunt.analysis.chaos`:
+:mod:`railhunt.dynamics.chaos`:
 
 * :func:`motion_at_speed` — one constant-speed run with the seed's integrator (classical RK4 at
   5e-5 s, friction states integrated with their rates, seed eq. (6)); a Poincaré section of the
   motion after the transient; the largest Lyapunov exponent of the full 84-state system by
   Benettin's two-trajectory method started on the attractor; and the class (stationary, periodic,
-  quasi-periodic, chaotic) from :func:`railhunt.analysis.chaos.classify_motion`.
-* :func:`chaos_scan` — that over many speeds on Dask (:func:`railhunt.analysis.sweep.run_sweep`).
+  quasi-periodic, chaotic) from :func:`railhunt.dynamics.chaos.classify_motion`.
+* :func:`chaos_scan` — that over many speeds on Dask (:func:`railhunt.dynamics.sweep.run_sweep`).
 * :func:`divergence_speed` — for each time step, the lowest speed at which the RK4 run stops.
 
 Non-smooth elements and the Lyapunov estimate
@@ -62,10 +62,10 @@ from pathlib import Path
 
 import numpy as np
 
-from railhunt.analysis.chaos import (LyapunovResult, MotionClass, classify_motion, lyapunov_rk4,
+from railhunt.dynamics.chaos import (LyapunovResult, MotionClass, classify_motion, lyapunov_rk4,
                                      poincare_section)
-from railhunt.analysis.hunting import _params_json, model_from_json
-from railhunt.analysis.simulate import SimulationResult, simulate, positive_values
+from railhunt.studies.hunting import _params_json, model_from_json
+from railhunt.studies.simulate import SimulationResult, simulate, positive_values
 from railhunt.errors import RailhuntInputError
 from railhunt.text import speed_g
 from railhunt.vehicle import kernel as K
@@ -86,7 +86,7 @@ LYAPUNOV_RENORMALISE = 20
 #: Largest number of Poincaré points kept per speed in a scan.
 MAX_SECTION_POINTS = 400
 #: Half peak-to-peak motion below which a run is stationary [m]: the hunting threshold of
-#: railhunt.analysis.hunting (0.1 mm); below the critical speed dry friction stops the motion.
+#: railhunt.studies.hunting (0.1 mm); below the critical speed dry friction stops the motion.
 AMPLITUDE_TOL = 1e-4
 #: λ_max above which (and above 3 standard errors) a motion is chaotic [1/s]. On a periodic or
 #: quasi-periodic attractor λ_max = 0; the finite-size estimate over T = 30 s deviates by O(1/T)
@@ -252,8 +252,8 @@ class MotionResult:
         return ds
 
     def plot(self, **kwargs):
-        """Time series, Poincaré points and running Lyapunov estimate (:mod:`railhunt.plots_chaos`)."""
-        from railhunt import plots_chaos
+        """Time series, Poincaré points and running Lyapunov estimate (:mod:`railhunt.plots.chaos`)."""
+        from railhunt.plots import chaos as plots_chaos
 
         return plots_chaos.plot_motion(self, **kwargs)
 
@@ -467,7 +467,7 @@ class ChaosScanResult:
 
     def plot(self, **kwargs):
         """Poincaré values versus speed coloured by class, and λ_max versus speed."""
-        from railhunt import plots_chaos
+        from railhunt.plots import chaos as plots_chaos
 
         return plots_chaos.plot_chaos_scan(self, **kwargs)
 
@@ -483,7 +483,7 @@ def chaos_scan(speeds, params: WagonParameters | str | Path | None = None, *, sc
     params : WagonParameters or path, optional
         Default: the embedded empty Y25 wagon.
     scheduler : None, "serial", str or distributed.Client
-        As for :func:`railhunt.analysis.sweep.run_sweep` (None: a local cluster over all cores).
+        As for :func:`railhunt.dynamics.sweep.run_sweep` (None: a local cluster over all cores).
     out_dir : path, optional
         Where each speed's result is saved as it finishes; a rerun resumes. Default: a temporary
         directory.
@@ -498,7 +498,7 @@ def chaos_scan(speeds, params: WagonParameters | str | Path | None = None, *, sc
     -------
     ChaosScanResult
     """
-    from railhunt.analysis.sweep import run_sweep
+    from railhunt.dynamics.sweep import run_sweep
 
     speeds = positive_values("speeds", speeds, "m/s")
     if "model" in kw:
@@ -583,7 +583,7 @@ class DivergenceResult:
         return ds
 
     def plot(self, **kwargs):
-        from railhunt import plots_chaos
+        from railhunt.plots import chaos as plots_chaos
 
         return plots_chaos.plot_divergence(self, **kwargs)
 
@@ -615,7 +615,7 @@ def divergence_speed(params: WagonParameters | str | Path | None = None, *, dts=
     """
     import xarray as xr
 
-    from railhunt.analysis.sweep import run_sweep
+    from railhunt.dynamics.sweep import run_sweep
 
     dts = positive_values("time steps dts", dts, "s")
     speeds = np.asarray(positive_values("speeds", speeds, "m/s"))

@@ -2,8 +2,8 @@
 
 The seed paper's analyses (§4) as functions that return result objects with ``status``,
 ``message``, ``.to_xarray()`` and ``.plot()``. They use the model-independent machinery of
-:mod:`railhunt.analysis` (sweeps on Dask, ramps, eigenvalues, spectra, chaos) on
-:func:`railhunt.analysis.simulate.simulate`.
+:mod:`railhunt.dynamics` (sweeps on Dask, ramps, eigenvalues, spectra, chaos) on
+:func:`railhunt.studies.simulate.simulate`.
 
 Every sweep task is a module-level function of (speed, keyword arguments) so that Dask workers
 can run it; a worker builds its :class:`~railhunt.vehicle.wagon.WagonModel` once per parameter set.
@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from railhunt.analysis.simulate import HUNTING_THRESHOLD, BODIES, body_of_state, positive_values, simulate  # noqa: F401
+from railhunt.studies.simulate import HUNTING_THRESHOLD, BODIES, body_of_state, positive_values, simulate  # noqa: F401
 from railhunt.errors import RailhuntInputError
 from railhunt.text import speed_pm, speed_text
 from railhunt.vehicle import kernel as K
@@ -67,7 +67,7 @@ def run_summary_task(speed, *, params_json: str, duration: float = 25.0, perturb
     """
     import xarray as xr
 
-    from railhunt.analysis.bifurcation import local_maxima
+    from railhunt.dynamics.bifurcation import local_maxima
 
     model = model_from_json(params_json)
     r = simulate(model=model, speed=float(speed), duration=duration, perturb_y=perturb_y, method=method,
@@ -221,7 +221,7 @@ class LimitCycleResult:
         return ds
 
     def plot(self, **kwargs):
-        from railhunt import plots_hunting
+        from railhunt.plots import hunting as plots_hunting
 
         return plots_hunting.plot_limit_cycles(self, **kwargs)
 
@@ -253,7 +253,7 @@ def limit_cycles(speeds, params: WagonParameters | None = None, *, duration: flo
     """
     import tempfile
 
-    from railhunt.analysis.sweep import run_sweep
+    from railhunt.dynamics.sweep import run_sweep
 
     speeds = positive_values("speeds", speeds, "m/s")
     kw = dict(params_json=_params_json(params), duration=float(duration), perturb_y=float(perturb_y),
@@ -303,7 +303,7 @@ class SaddleNodeResult:
         return ds
 
     def plot(self, **kwargs):
-        from railhunt import plots_hunting
+        from railhunt.plots import hunting as plots_hunting
 
         return plots_hunting.plot_ramp(self, **kwargs)
 
@@ -402,7 +402,7 @@ def _bisected(kind: str, test, lo: float, hi: float, refine_tol: float, refine_d
     ``describe(speed, uncertainty)`` words the result; ``fallback`` is the message when the test
     does not bracket the transition (the ramp's or sweep's estimate is kept).
     """
-    from railhunt.analysis.ramp import bisect_saddle_node
+    from railhunt.dynamics.ramp import bisect_saddle_node
 
     b = bisect_saddle_node(test, lo, hi, refine_tol)
     if b.status != "ok":
@@ -534,9 +534,9 @@ def linear_stability(params: WagonParameters | None = None, *, v_lo: float = 2.0
     ``friction=False`` they are their slip springs C_g (no friction at all). The least-damped
     oscillatory eigenvalue between ``min_frequency_hz`` and ``max_frequency_hz`` (hunting) is
     followed; undamped modes (a sticking element is an undamped spring) are neutral at every speed
-    and ignored. Returns :class:`railhunt.analysis.linear.LinearStabilityResult`.
+    and ignored. Returns :class:`railhunt.dynamics.linear.LinearStabilityResult`.
     """
-    from railhunt.analysis.linear import jacobian, linear_critical_speed
+    from railhunt.dynamics.linear import jacobian, linear_critical_speed
 
     if model is None:
         model = WagonModel(params or load_parameters(), friction=friction)
@@ -621,7 +621,7 @@ class CriticalSpeedResult:
         return ds
 
     def plot(self, kind: str = "ramp"):
-        from railhunt import plots_hunting
+        from railhunt.plots import hunting as plots_hunting
 
         return {"ramp": lambda: plots_hunting.plot_ramp(self.nonlinear),
                 "jump": lambda: plots_hunting.plot_ramp(self.upper),

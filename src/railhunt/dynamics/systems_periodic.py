@@ -1,14 +1,14 @@
 """Reference systems with known periodic orbits, for shooting, continuation and Floquet analysis.
 
-Like :mod:`railhunt.analysis.systems` (where the subcritical Hopf normal form
-:func:`~railhunt.analysis.systems.hopf_snlc_rhs` with its fold of cycles lives): right-hand sides in
+Like :mod:`railhunt.dynamics.systems` (where the subcritical Hopf normal form
+:func:`~railhunt.dynamics.systems.hopf_snlc_rhs` with its fold of cycles lives): right-hand sides in
 the solver contract ``rhs(t, x, dxdt, args)``, numba kernels with ``.py_func`` twins, each with its
 Jacobian ``jac(t, x, J, args)`` for the variational equations.
 
 Systems
 -------
 * :func:`van_der_pol_rhs` — x'' − μ(1 − x²)x' + x = 0; periods by the small- and large-μ series.
-* :func:`hopf_snlc_jac` — the Jacobian of :func:`railhunt.analysis.systems.hopf_snlc_rhs`.
+* :func:`hopf_snlc_jac` — the Jacobian of :func:`railhunt.dynamics.systems.hopf_snlc_rhs`.
 * :func:`floquet_test_rhs` — a circle cycle carrying two transverse blocks whose Floquet
   multipliers are known in closed form: a real one through −1 (period doubling) and a complex pair
   through the unit circle (torus) at chosen parameter values.
@@ -81,11 +81,11 @@ def van_der_pol_period_large(mu):
 
 
 # ---------------------------------------------------------------------------------------------
-# Jacobian of the subcritical Hopf normal form of railhunt.analysis.systems
+# Jacobian of the subcritical Hopf normal form of railhunt.dynamics.systems
 # ---------------------------------------------------------------------------------------------
 @numba.njit(cache=True)
 def hopf_snlc_jac(t, x, jm, args):
-    """Jacobian of :func:`railhunt.analysis.systems.hopf_snlc_rhs` at constant μ (rate 0)."""
+    """Jacobian of :func:`railhunt.dynamics.systems.hopf_snlc_rhs` at constant μ (rate 0)."""
     mu0, rate, t_ramp, omega = args
     mu = mu0 + rate * max(0.0, t - t_ramp)
     r2 = x[0] * x[0] + x[1] * x[1]
@@ -151,7 +151,7 @@ def floquet_test_multipliers(mu, mu_pd, mu_ns, nu, omega):
 # ---------------------------------------------------------------------------------------------
 # sprung wheelset with a cubic flange spring
 # ---------------------------------------------------------------------------------------------
-#: Default parameters of :func:`cubic_wheelset_rhs` (wheelset of railhunt.analysis.systems.wheelset_matrix,
+#: Default parameters of :func:`cubic_wheelset_rhs` (wheelset of railhunt.dynamics.systems.wheelset_matrix,
 #: springs of a stiff primary suspension; the flange spring is an assumption that makes the wheelset
 #: hunt with a few millimetres of amplitude).
 CUBIC_WHEELSET = dict(mass=1380.0, yaw_inertia=906.0, r0=0.46, b0=0.75, conicity=0.2, f11=1.0e7, f22=1.0e7,
@@ -185,7 +185,7 @@ def cubic_wheelset_rhs(t, x, dxdt, args):
 
     Notes
     -----
-    The linear wheelset of :func:`railhunt.analysis.systems.wheelset_matrix` (Wickens 1965; linear
+    The linear wheelset of :func:`railhunt.dynamics.systems.wheelset_matrix` (Wickens 1965; linear
     Kalker creep, no spin, no gravitational stiffness) plus a hardening lateral force k3·y³, a
     smooth stand-in for flange contact::
 

@@ -1,7 +1,7 @@
-"""Figures of the wagon's chaos analysis (:mod:`railhunt.analysis.wagon_chaos`); only this layer draws.
+"""Figures of the wagon's chaos analysis (:mod:`railhunt.studies.wagon_chaos`); only this layer draws.
 
 Every function takes a result object and returns a :class:`matplotlib.figure.Figure` on the
-non-interactive Agg canvas; saving is the caller's (``railhunt.plots_vehicle.save_figure``).
+non-interactive Agg canvas; saving is the caller's (``railhunt.plots.vehicle.save_figure``).
 """
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from railhunt.plots_vehicle import MIN_FONT, add_kmh_axis, legend, legend_outside, state_words
+from railhunt.plots.vehicle import MIN_FONT, add_kmh_axis, legend, legend_outside, state_words
 from railhunt.text import speed_g
 
 __all__ = ["CLASS_COLOURS", "plot_motion", "plot_chaos_scan", "plot_divergence"]

@@ -2,8 +2,8 @@
 diagram from runs on and off the large limit cycle, and the effect of the impact stiffness K_clear.
 
 Every study is a function returning a result object with ``status``, ``message``,
-``.to_xarray()`` and ``.plot()`` (drawn by :mod:`railhunt.plots_studies`). The runs are those of
-:mod:`railhunt.analysis.hunting` (Dask sweeps of :func:`~railhunt.analysis.hunting.run_summary_task`);
+``.to_xarray()`` and ``.plot()`` (drawn by :mod:`railhunt.plots.studies`). The runs are those of
+:mod:`railhunt.studies.hunting` (Dask sweeps of :func:`~railhunt.studies.hunting.run_summary_task`);
 the impact-stiffness study distributes one task per K_clear with the same machinery.
 """
 from __future__ import annotations
@@ -18,9 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from railhunt.analysis.hunting import (HUNTING_THRESHOLD, LimitCycleResult, _params_json, limit_cycles,
+from railhunt.studies.hunting import (HUNTING_THRESHOLD, LimitCycleResult, _params_json, limit_cycles,
                                        model_from_json, nonlinear_critical_speed, state_scale)
-from railhunt.analysis.simulate import BODIES, simulate, positive_values
+from railhunt.studies.simulate import BODIES, simulate, positive_values
 from railhunt.errors import RailhuntInputError
 from railhunt.text import speed_g, speed_range
 from railhunt.vehicle import kernel as K
@@ -114,7 +114,7 @@ class FrequencyResult:
                    "title": "hunting frequency versus speed (seed Fig. 17)"})
 
     def plot(self, **kwargs):
-        from railhunt import plots_studies
+        from railhunt.plots import studies as plots_studies
 
         return plots_studies.plot_frequency_versus_speed(self, **kwargs)
 
@@ -128,7 +128,7 @@ def frequency_versus_speed(sweep: LimitCycleResult, params: WagonParameters | No
     Parameters
     ----------
     sweep : LimitCycleResult
-        A perturbed constant-speed sweep (:func:`railhunt.analysis.hunting.limit_cycles`); its
+        A perturbed constant-speed sweep (:func:`railhunt.studies.hunting.limit_cycles`); its
         ``frequency_hz`` (bogie 2, Welch over the last 5 s) is the measured curve.
     params : WagonParameters, optional
         The wagon the sweep ran (default: the embedded empty Y25 wagon); only its contact table,
@@ -149,7 +149,7 @@ def frequency_versus_speed(sweep: LimitCycleResult, params: WagonParameters | No
 
     Notes
     -----
-    Klingel (1883): f = V/(2π)·sqrt(λ/(r0·b0)) (:func:`railhunt.analysis.spectrum.klingel_frequency`).
+    Klingel (1883): f = V/(2π)·sqrt(λ/(r0·b0)) (:func:`railhunt.dynamics.spectrum.klingel_frequency`).
     Two conicities are used:
 
     * λ(A) = the EN 15302 equivalent conicity of the contact table at the wheelsets' oscillation
@@ -163,7 +163,7 @@ def frequency_versus_speed(sweep: LimitCycleResult, params: WagonParameters | No
     wagon's frequency is not expected to follow Klingel (the bogie frame, the suspension and flange
     contact change it; seed §4.3); the comparison shows by how much.
     """
-    from railhunt.analysis.spectrum import klingel_frequency
+    from railhunt.dynamics.spectrum import klingel_frequency
 
     if model is None:
         model = WagonModel(params or load_parameters())
@@ -256,8 +256,8 @@ class BifurcationResult:
         return np.asarray({"on": self.on, "off": self.off}[branch].dataset["maxima"].values)
 
     def diagram(self):
-        """The same data as a :class:`railhunt.analysis.bifurcation.BifurcationDiagram`."""
-        from railhunt.analysis.bifurcation import BifurcationDiagram
+        """The same data as a :class:`railhunt.dynamics.bifurcation.BifurcationDiagram`."""
+        from railhunt.dynamics.bifurcation import BifurcationDiagram
 
         mx = np.stack([self.maxima("off"), self.maxima("on")], axis=1)
         st = np.stack([self.off.dataset["status"].values.astype(str),
@@ -285,7 +285,7 @@ class BifurcationResult:
         return ds
 
     def plot(self, **kwargs):
-        from railhunt import plots_studies
+        from railhunt.plots import studies as plots_studies
 
         return plots_studies.plot_bifurcation(self, **kwargs)
 
@@ -301,7 +301,7 @@ def bifurcation_diagram(speeds, params: WagonParameters | None = None, *, schedu
     ``speeds``:
 
     * "off the cycle": the settled wagon with every wheelset displaced by ``perturb_y``
-      (:func:`~railhunt.analysis.hunting.limit_cycles`);
+      (:func:`~railhunt.studies.hunting.limit_cycles`);
     * "on the cycle": every run starts from the state at the end of one perturbed run of
       ``duration`` at ``on_cycle_speed`` (on the large limit cycle).
 
@@ -323,7 +323,7 @@ def bifurcation_diagram(speeds, params: WagonParameters | None = None, *, schedu
     params : WagonParameters, optional
         Default: the embedded empty Y25 wagon.
     scheduler : None, "serial", str or distributed.Client
-        As for :func:`~railhunt.analysis.hunting.limit_cycles`; None starts one local cluster used
+        As for :func:`~railhunt.studies.hunting.limit_cycles`; None starts one local cluster used
         by both branches.
     out_dir : path, optional
         Run files go to ``out_dir/off`` and ``out_dir/on`` (an interrupted study resumes).
@@ -334,7 +334,7 @@ def bifurcation_diagram(speeds, params: WagonParameters | None = None, *, schedu
     perturb_y : float
         Initial lateral displacement of every wheelset, off-cycle branch and start run [m].
     method : str
-        Integration method of :func:`~railhunt.analysis.simulate.simulate`.
+        Integration method of :func:`~railhunt.studies.simulate.simulate`.
     threshold : float
         Amplitude difference that separates two attractors [m].
     progress : callable, optional
@@ -368,7 +368,7 @@ def bifurcation_diagram(speeds, params: WagonParameters | None = None, *, schedu
             return None
         return lambda done, total: progress(offset + done, 2 * n)
 
-    from railhunt.analysis.sweep import local_cluster
+    from railhunt.dynamics.sweep import local_cluster
 
     with contextlib.ExitStack() as stack:
         # one local cluster for both branches (None: start it here, not once per branch)
@@ -440,12 +440,12 @@ def rk4_step_limit(model: WagonModel, states, speed: float) -> tuple[float, floa
     -----
     Real-axis stability reach of RK4, 2.785 (Hairer & Wanner II, §IV.2;
     :func:`railhunt.solver.rk4_stable_step`). Jacobian by central differences
-    (:func:`railhunt.analysis.linear.jacobian`) with :func:`~railhunt.analysis.hunting.state_scale`.
+    (:func:`railhunt.dynamics.linear.jacobian`) with :func:`~railhunt.studies.hunting.state_scale`.
     A state right at a stop's edge (a kink of the force) gives a one-sided mixture; the states used
     are inside the stop's range. Doubt: the spectral radius of the block with frozen friction states
     is only an indicator for "rk4_split" (its friction update is implicit in the displacement).
     """
-    from railhunt.analysis.linear import jacobian
+    from railhunt.dynamics.linear import jacobian
     from railhunt.solver import rk4_stable_step
 
     states = np.atleast_2d(np.asarray(states, dtype=float))
@@ -485,7 +485,7 @@ def impact_stiffness_task(kclear, *, params_json: str, speed: float = 25.0, dura
     last ``last`` seconds (:func:`rk4_step_limit`), and over states spread across the cycle at
     ``speed``; (2) the limit cycle at ``speed`` with "rk4" at dt = min(seed's 5e-5 s,
     ``dt_safety`` × the smaller limit), a whole fraction of the 5 ms output interval; (3) the
-    nonlinear critical speed (:func:`~railhunt.analysis.hunting.nonlinear_critical_speed`) when
+    nonlinear critical speed (:func:`~railhunt.studies.hunting.nonlinear_critical_speed`) when
     ``critical``. Parameters as in :func:`impact_stiffness_study`.
     """
     import xarray as xr
@@ -550,7 +550,7 @@ def impact_stiffness_task(kclear, *, params_json: str, speed: float = 25.0, dura
         walls["critical_speed"] = time.perf_counter() - w0
         ncs_speed, ncs_unc, ncs_ramp = ncs.speed, ncs.uncertainty, ncs.ramp_estimate
         ncs_status, ncs_msg = ncs.status, ncs.message
-    from railhunt.analysis.simulate import PRIMARY_LABELS
+    from railhunt.studies.simulate import PRIMARY_LABELS
 
     n_loop = t_loop.size
     ds = xr.Dataset(
@@ -640,7 +640,7 @@ class ImpactStiffnessResult:
     def plot(self, kind: str = "loops", **kwargs):
         """``kind`` = "loops" (Figs. 18, 20), "lateral" amplitudes (Fig. 19), "critical" (Fig. 21),
         "step" (step limits)."""
-        from railhunt import plots_studies
+        from railhunt.plots import studies as plots_studies
 
         return plots_studies.plot_impact_stiffness(self, kind=kind, **kwargs)
 
@@ -693,13 +693,13 @@ def impact_stiffness_study(kclears=(1e7, 5e7, 1e8, 1e9), params: WagonParameters
     dt_safety : float
         Fraction of the step limit used at most [-].
     scheduler, out_dir, progress
-        As for :func:`railhunt.analysis.sweep.run_sweep` (``out_dir``: per-K_clear files, resumable).
+        As for :func:`railhunt.dynamics.sweep.run_sweep` (``out_dir``: per-K_clear files, resumable).
 
     Returns
     -------
     ImpactStiffnessResult
     """
-    from railhunt.analysis.sweep import run_sweep
+    from railhunt.dynamics.sweep import run_sweep
 
     kclears = positive_values("kclears", kclears, "N/m")
     kw = dict(params_json=_params_json(params), speed=float(speed), duration=float(duration),

@@ -13,7 +13,7 @@ optionally ``spectrum(lin)``
 ``point_data(u, p, lin) -> dict``
     what to record per point (period, amplitudes, …), and ``diagnose(u, p) -> str``.
 
-:class:`PeriodicBranchProblem` adapts :class:`railhunt.analysis.periodic.ShootingProblem`.
+:class:`PeriodicBranchProblem` adapts :class:`railhunt.dynamics.periodic.ShootingProblem`.
 
 The method (Keller 1977; Allgower & Georg, "Introduction to Numerical Continuation Methods", 2003,
 ch. 2; Seydel 2010, §4): with z = (u, p) scaled, the tangent t solves [F_z; t_prevᵀ] t = e_m+1; the
@@ -241,7 +241,7 @@ class Branch:
 
     def plot(self, ax=None, observable: str | None = None, **kwargs):
         """Bifurcation diagram: amplitude versus parameter, stable solid, unstable dashed, folds marked."""
-        from railhunt.plots_continuation import plot_branch
+        from railhunt.plots.continuation import plot_branch
 
         return plot_branch(self, ax=ax, observable=observable, **kwargs)
 
@@ -592,7 +592,7 @@ def _illinois(fun, a, fa, b, fb, xtol, max_iter=40):
 
 
 def _match(prev, new):
-    from railhunt.analysis.linear import track_eigenvalues
+    from railhunt.dynamics.linear import track_eigenvalues
 
     if prev.size != new.size or prev.size == 0 or not (np.all(np.isfinite(prev)) and np.all(np.isfinite(new))):
         return new
@@ -938,7 +938,7 @@ def _fold_estimate(a: BranchPoint, b: BranchPoint, p_scale: float) -> float:
 # periodic orbits
 # ---------------------------------------------------------------------------------------------
 class PeriodicBranchProblem:
-    """The continuation interface of a :class:`railhunt.analysis.periodic.ShootingProblem`.
+    """The continuation interface of a :class:`railhunt.dynamics.periodic.ShootingProblem`.
 
     ``spectrum`` gives the Floquet multipliers without the trivial one; ``point_data`` the period
     and the amplitudes of the observables (the orbit sampled every ``measure_every`` steps).
@@ -966,7 +966,7 @@ class PeriodicBranchProblem:
         return self.sh.linearize(u, p)
 
     def spectrum(self, lin):
-        from railhunt.analysis.periodic import floquet_split
+        from railhunt.dynamics.periodic import floquet_split
 
         rest, _, _ = floquet_split(lin, self.sh.scale[self.sh.active])
         return rest
@@ -985,13 +985,13 @@ class PeriodicBranchProblem:
 
 def continue_periodic_orbits(shooting, orbit, *, checkpoint=None, signature: str = "", restored: Branch | None = None,
                              extra: dict | None = None, **kwargs) -> Branch:
-    """Follow a branch of periodic orbits from a converged :class:`~railhunt.analysis.periodic.PeriodicOrbit`.
+    """Follow a branch of periodic orbits from a converged :class:`~railhunt.dynamics.periodic.PeriodicOrbit`.
 
     Parameters
     ----------
     shooting : ShootingProblem
     orbit : PeriodicOrbit or None
-        The start (status "ok"), e.g. from :func:`railhunt.analysis.periodic.find_periodic_orbit`;
+        The start (status "ok"), e.g. from :func:`railhunt.dynamics.periodic.find_periodic_orbit`;
         None when resuming a ``restored`` branch.
     checkpoint : path, optional
         Saved after every point (atomically); an existing checkpoint with the same ``signature``

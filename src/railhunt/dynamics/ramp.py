@@ -221,7 +221,7 @@ class RampResult:
         return ds
 
     def plot(self, ax=None, **kwargs):
-        from railhunt.plots_analysis import plot_ramp
+        from railhunt.plots.dynamics import plot_ramp
 
         return plot_ramp(self, ax=ax, **kwargs)
 
@@ -367,7 +367,7 @@ class BisectionResult:
                                  "status": self.status, "message": self.message})
 
     def plot(self, ax=None, **kwargs):
-        from railhunt.plots_analysis import plot_bisection
+        from railhunt.plots.dynamics import plot_bisection
 
         return plot_bisection(self, ax=ax, **kwargs)
 

@@ -123,7 +123,7 @@ class BifurcationDiagram:
         return ds
 
     def plot(self, ax=None, **kwargs):
-        from railhunt.plots_analysis import plot_bifurcation_diagram
+        from railhunt.plots.dynamics import plot_bifurcation_diagram
 
         return plot_bifurcation_diagram(self, ax=ax, **kwargs)
 
@@ -173,7 +173,7 @@ def bifurcation_diagram(simulate: Callable, values: Sequence[float], starts: Map
         Labels for the Dataset and the plot.
     map_function : callable, optional
         ``map_function(func, items) -> list`` to run the runs (default: the built-in serial
-        ``map``); for many long runs, use :func:`railhunt.analysis.sweep.run_sweep` with a task that
+        ``map``); for many long runs, use :func:`railhunt.dynamics.sweep.run_sweep` with a task that
         returns the maxima instead.
 
     Returns

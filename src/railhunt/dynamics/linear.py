@@ -122,8 +122,8 @@ class EigenAnalysis:
         )
 
     def plot(self, ax=None, **kwargs):
-        """Eigenvalues in the complex plane (see :mod:`railhunt.plots_analysis`)."""
-        from railhunt.plots_analysis import plot_eigenvalues
+        """Eigenvalues in the complex plane (see :mod:`railhunt.plots.dynamics`)."""
+        from railhunt.plots.dynamics import plot_eigenvalues
 
         return plot_eigenvalues(self, ax=ax, **kwargs)
 
@@ -295,7 +295,7 @@ class LinearStabilityResult:
 
     def plot(self, ax=None, **kwargs):
         """Real parts and frequencies of the eigenvalues versus speed."""
-        from railhunt.plots_analysis import plot_linear_stability
+        from railhunt.plots.dynamics import plot_linear_stability
 
         return plot_linear_stability(self, ax=ax, **kwargs)
 

@@ -1,4 +1,4 @@
-"""Figures of periodic orbits and branches (:mod:`railhunt.analysis.periodic`, :mod:`.continuation`).
+"""Figures of periodic orbits and branches (:mod:`railhunt.dynamics.periodic`, :mod:`.continuation`).
 
 Bifurcation diagram: amplitude versus parameter, stable orbits solid, unstable dashed, folds marked
 with circles, period doublings with squares, tori with diamonds, a Hopf start with a triangle.
@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from railhunt.plots_analysis import _axes
+from railhunt.plots.dynamics import _axes
 
 __all__ = ["plot_branch", "plot_orbit", "plot_branches"]
 
@@ -27,7 +27,7 @@ def _runs(mask):
 
 def plot_branch(branch, ax=None, observable: str | None = None, scale: float | None = None, label: str = "",
                 color: str = "C0"):
-    """Bifurcation diagram of a :class:`~railhunt.analysis.continuation.Branch`.
+    """Bifurcation diagram of a :class:`~railhunt.dynamics.continuation.Branch`.
 
     Parameters
     ----------
@@ -100,7 +100,7 @@ def plot_branches(branches, ax=None, observable: str | None = None, labels=None)
 
 
 def plot_orbit(orbit, ax=None, i: int = 0, j: int | None = None):
-    """A :class:`~railhunt.analysis.periodic.PeriodicOrbit`: state i against state j (default its rate)."""
+    """A :class:`~railhunt.dynamics.periodic.PeriodicOrbit`: state i against state j (default its rate)."""
     fig, ax = _axes(ax, figsize=(5, 4.5))
     if orbit.x is None:
         ax.set_title(orbit.message, fontsize="small")

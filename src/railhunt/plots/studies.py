@@ -1,4 +1,4 @@
-"""Plots of the studies in :mod:`railhunt.analysis.studies` (seed Figs. 17–21): only this layer draws.
+"""Plots of the studies in :mod:`railhunt.studies.studies` (seed Figs. 17–21): only this layer draws.
 
 Every function takes a result object and returns a :class:`matplotlib.figure.Figure` (Agg backend).
 """
@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.ticker  # noqa: E402, F401
 import numpy as np  # noqa: E402
 
-from railhunt.plots_vehicle import BODY_STYLE, MIN_FONT, add_kmh_axis, body_name, legend, legend_outside  # noqa: E402
+from railhunt.plots.vehicle import BODY_STYLE, MIN_FONT, add_kmh_axis, body_name, legend, legend_outside  # noqa: E402
 from railhunt.text import speed_g  # noqa: E402
 
 
@@ -20,7 +20,7 @@ def plot_frequency_versus_speed(result, ax=None):
 
     Parameters
     ----------
-    result : railhunt.analysis.studies.FrequencyResult
+    result : railhunt.studies.studies.FrequencyResult
     ax : matplotlib Axes, optional
     """
     fig, ax = (plt.subplots(figsize=(7.5, 4.5)) if ax is None else (ax.figure, ax))
@@ -45,7 +45,7 @@ def plot_bifurcation(result, ax=None, scale: float = 1e3):
 
     Parameters
     ----------
-    result : railhunt.analysis.studies.BifurcationResult
+    result : railhunt.studies.studies.BifurcationResult
     ax : matplotlib Axes, optional
     scale : float
         Factor from m to the plotted unit (default: mm).
@@ -81,7 +81,7 @@ def plot_impact_stiffness(result, kind: str = "loops", wheelsets=(2, 4), side: s
 
     Parameters
     ----------
-    result : railhunt.analysis.studies.ImpactStiffnessResult
+    result : railhunt.studies.studies.ImpactStiffnessResult
     kind : {"loops", "lateral", "amplitudes", "critical", "step"}
         "loops": primary force–displacement loops, longitudinal and lateral, per K_clear (Figs. 18,
         20); "lateral": first bogie lateral over the last 5 s per K_clear (Fig. 19); "amplitudes":
@@ -90,7 +90,7 @@ def plot_impact_stiffness(result, kind: str = "loops", wheelsets=(2, 4), side: s
     wheelsets, side
         Elements drawn by "loops" (seed Fig. 14/18: second and fourth wheelsets, left side).
     """
-    from railhunt.analysis.simulate import BODIES
+    from railhunt.studies.simulate import BODIES
     from railhunt.vehicle import layout as L
 
     ds = result.dataset

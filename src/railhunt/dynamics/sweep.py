@@ -119,8 +119,8 @@ class SweepResult:
         return ds
 
     def plot(self, variable: str, ax=None, **kwargs):
-        """Plot one scalar variable versus the swept value (see :mod:`railhunt.plots_analysis`)."""
-        from railhunt.plots_analysis import plot_sweep
+        """Plot one scalar variable versus the swept value (see :mod:`railhunt.plots.dynamics`)."""
+        from railhunt.plots.dynamics import plot_sweep
 
         return plot_sweep(self, variable, ax=ax, **kwargs)
 

@@ -646,8 +646,8 @@ class PeriodicOrbit:
         return ds
 
     def plot(self, ax=None, **kwargs):
-        """The orbit in the plane of its first two observables (see :mod:`railhunt.plots_continuation`)."""
-        from railhunt.plots_continuation import plot_orbit
+        """The orbit in the plane of its first two observables (see :mod:`railhunt.plots.continuation`)."""
+        from railhunt.plots.continuation import plot_orbit
 
         return plot_orbit(self, ax=ax, **kwargs)
 

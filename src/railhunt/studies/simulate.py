@@ -95,7 +95,7 @@ def stable_rk4_step(model: WagonModel, x_eq, speed: float) -> tuple[float, float
     the guard catches steps that are too large for the linear dynamics, not every one that is
     too large for a violent limit cycle (the run then stops as non-finite, with time and state).
     """
-    from railhunt.analysis.linear import jacobian
+    from railhunt.dynamics.linear import jacobian
     from railhunt.solver import rk4_stable_step
 
     args = model.args([0.0], [speed])
@@ -221,7 +221,7 @@ class SimulationResult:
 
         A stopped run's last sample is at the stop time, off the output grid; the spectrum
         uses the uniformly spaced samples before it."""
-        from railhunt.analysis.spectrum import dominant_frequency
+        from railhunt.dynamics.spectrum import dominant_frequency
 
         w = self.window(last)
         if self.stop is not None and self.t.size > 2:
@@ -231,16 +231,16 @@ class SimulationResult:
             return None
         return float(dominant_frequency(self.t[w], y, min_frequency_hz=0.2).frequency_hz)
 
-    # -- running safety (railhunt.analysis.safety) ---------------------------------------------
+    # -- running safety (railhunt.studies.safety) ---------------------------------------------
     def static_wheel_load(self) -> float:
         """Mean static vertical wheel force Q0 [N] (half the static axle load)."""
         return float(np.mean(self.static_wheel_loads()))
 
     def y_over_q(self, length: float | None = None) -> np.ndarray:
         """Derailment quotient per wheel (n, 8) [-], positive when the rail pushes the wheel towards the
-        track centre (:func:`~railhunt.analysis.safety.guiding_y_over_q`); with ``length`` [m] its
+        track centre (:func:`~railhunt.studies.safety.guiding_y_over_q`); with ``length`` [m] its
         sliding mean over that much track (EN 14363: 2 m)."""
-        from railhunt.analysis import safety
+        from railhunt.studies import safety
 
         yq = safety.guiding_y_over_q(self.wheel("lateral_force"), self.wheel("vertical_force"))
         return yq if length is None else safety.sliding_mean_over_distance(self.t, self.speed, yq, length)
@@ -248,7 +248,7 @@ class SimulationResult:
     def track_shifting_force(self, length: float = 2.0) -> np.ndarray:
         """ΣY per axle (n, 4) [N], the sum of both wheels' Y (track frame, positive towards the left rail),
         as a sliding mean over ``length`` metres of track (EN 14363: 2 m)."""
-        from railhunt.analysis import safety
+        from railhunt.studies import safety
 
         return safety.sliding_mean_over_distance(self.t, self.speed, safety.axle_sum(self.wheel("lateral_force")),
                                                  length)
@@ -261,8 +261,8 @@ class SimulationResult:
 
     def lateral_acceleration(self, body: str) -> np.ndarray:
         """Lateral acceleration of a body (centre of mass) [m/s²], from the saved velocity
-        (:func:`~railhunt.analysis.safety.lateral_acceleration`)."""
-        from railhunt.analysis import safety
+        (:func:`~railhunt.studies.safety.lateral_acceleration`)."""
+        from railhunt.studies import safety
 
         return safety.lateral_acceleration(self.t, self.lateral_velocity(body))
 
@@ -270,7 +270,7 @@ class SimulationResult:
         """Largest running-safety values over the last ``last`` seconds (None: the whole run), with
         their limits: Y/Q (instantaneous and 2 m mean) against Nadal, |ΣY|_2m against Prud'homme,
         the bogie-frame and carbody lateral accelerations. Keys carry their units."""
-        from railhunt.analysis import safety
+        from railhunt.studies import safety
 
         w = self.window(last) if last is not None else np.ones(self.t.size, dtype=bool)
         q0 = self.static_wheel_load()
@@ -368,7 +368,7 @@ class SimulationResult:
 
     def _safety_variables(self, ds) -> None:
         """Y/Q, ΣY_2m and lateral accelerations, with the limits and conventions in the attributes."""
-        from railhunt.analysis import safety
+        from railhunt.studies import safety
 
         sf = self.safety(None)
         ds.coords["axle"] = ("axle", [f"wheelset{i + 1}" for i in range(L.N_WHEELSETS)])
@@ -401,8 +401,8 @@ class SimulationResult:
              "sign_convention": "positive towards the left rail"})
 
     def plot(self, kind: str = "lateral", **kwargs):
-        """Draw the run (``kind`` = "lateral", "phase", "loops" or "safety"); see :mod:`railhunt.plots_vehicle`."""
-        from railhunt import plots_vehicle
+        """Draw the run (``kind`` = "lateral", "phase", "loops" or "safety"); see :mod:`railhunt.plots.vehicle`."""
+        from railhunt.plots import vehicle as plots_vehicle
 
         return plots_vehicle.plot_simulation(self, kind=kind, **kwargs)
 
@@ -417,7 +417,7 @@ class SimulationResult:
             write_csv_atomic(ds, out / "result.csv")
         write_text_atomic(out / "summary.json", json.dumps(jsonable(self.summary()), indent=2))
         if plots:
-            from railhunt import plots_vehicle
+            from railhunt.plots import vehicle as plots_vehicle
 
             for kind, fname in FIGURES.items():
                 fig = plots_vehicle.plot_simulation(self, kind=kind)
@@ -682,7 +682,7 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
 
 def model_flange_angle(model: WagonModel) -> float:
     """The flange angle of a model's wheel on its rail: the largest contact angle of its table [rad]."""
-    from railhunt.analysis.safety import flange_angle
+    from railhunt.studies.safety import flange_angle
 
     t = model.table
     return flange_angle(np.concatenate([np.asarray(t["contact_angle_left"]), np.asarray(t["contact_angle_right"])]))

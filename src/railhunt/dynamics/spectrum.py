@@ -84,7 +84,7 @@ class DominantFrequency:
         )
 
     def plot(self, ax=None, **kwargs):
-        from railhunt.plots_analysis import plot_spectrum
+        from railhunt.plots.dynamics import plot_spectrum
 
         return plot_spectrum(self, ax=ax, **kwargs)
 

@@ -293,7 +293,7 @@ def wheelset_matrix(speed, *, mass=1380.0, yaw_inertia=906.0, r0=0.46, b0=0.75, 
 def wheelset_rhs(t, x, dxdt, args):
     """The linear wheelset as a right-hand side ``rhs(t, x, dxdt, args)``, args = (speed, kwargs).
 
-    Plain Python (not compiled): it exists to test :func:`railhunt.analysis.linear.jacobian`.
+    Plain Python (not compiled): it exists to test :func:`railhunt.dynamics.linear.jacobian`.
     """
     speed, kwargs = args
     dxdt[:] = wheelset_matrix(speed, **kwargs) @ x

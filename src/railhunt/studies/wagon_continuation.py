@@ -17,7 +17,7 @@ Set-up (:func:`wagon_shooting`):
 
 :func:`wagon_branch` settles the wagon on its large cycle at the start speed (a simulation),
 converges the orbit by Newton's method and follows it in the speed; the folds of the branch are the
-saddle nodes of the ramp/bisection analysis (:func:`railhunt.analysis.hunting.nonlinear_critical_speed`).
+saddle nodes of the ramp/bisection analysis (:func:`railhunt.studies.hunting.nonlinear_critical_speed`).
 """
 from __future__ import annotations
 
@@ -28,10 +28,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from railhunt.analysis.continuation import Branch, continue_periodic_orbits
-from railhunt.analysis.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section,
+from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
+from railhunt.dynamics.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section,
                                         find_periodic_orbit, orbit_from_trajectory)
-from railhunt.analysis.simulate import BODIES, simulate
+from railhunt.studies.simulate import BODIES, simulate
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
@@ -282,7 +282,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
 def fold_versus_ramp(branch: Branch, model: WagonModel | None = None, *, quick: bool = True) -> dict:
     """The branch's lowest fold beside the ramp/bisection estimate of the first saddle node.
 
-    Runs :func:`railhunt.analysis.hunting.nonlinear_critical_speed` (ramp down from 30 m/s, then
+    Runs :func:`railhunt.studies.hunting.nonlinear_critical_speed` (ramp down from 30 m/s, then
     bisection on constant-speed runs; ``quick``: 0.05 m/s², tolerance 0.25 m/s) on the same model.
 
     Returns
@@ -291,7 +291,7 @@ def fold_versus_ramp(branch: Branch, model: WagonModel | None = None, *, quick: 
         ``fold_m_s`` (NaN when the branch has no fold), ``fold_located``, ``ramp_m_s``,
         ``ramp_uncertainty_m_s``, ``difference_m_s``, ``ramp_message``.
     """
-    from railhunt.analysis.hunting import nonlinear_critical_speed
+    from railhunt.studies.hunting import nonlinear_critical_speed
 
     model = model or WagonModel()
     folds = branch.folds()

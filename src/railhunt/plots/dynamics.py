@@ -1,4 +1,4 @@
-"""Figures of the results of :mod:`railhunt.analysis` (re-exported by :mod:`railhunt.plots`).
+"""Figures of the results of :mod:`railhunt.dynamics` (re-exported by :mod:`railhunt.plots`).
 
 Every function takes a result object and returns a :class:`matplotlib.figure.Figure` drawn on the
 non-interactive Agg canvas; with ``ax`` given it draws there and returns that axes' figure. Saving is
@@ -26,7 +26,7 @@ def _axes(ax, **kwargs):
 
 
 def plot_sweep(result, variable, ax=None, **kwargs):
-    """A scalar variable of a :class:`~railhunt.analysis.sweep.SweepResult` versus the swept value."""
+    """A scalar variable of a :class:`~railhunt.dynamics.sweep.SweepResult` versus the swept value."""
     fig, ax = _axes(ax)
     ds = result.dataset
     da = ds[variable]
@@ -38,7 +38,7 @@ def plot_sweep(result, variable, ax=None, **kwargs):
 
 
 def plot_eigenvalues(analysis, ax=None, **kwargs):
-    """Eigenvalues of an :class:`~railhunt.analysis.linear.EigenAnalysis` in the complex plane."""
+    """Eigenvalues of an :class:`~railhunt.dynamics.linear.EigenAnalysis` in the complex plane."""
     fig, ax = _axes(ax)
     lam = analysis.eigenvalues
     ax.plot(lam.real, lam.imag / (2 * np.pi), "x", **kwargs)
@@ -67,7 +67,7 @@ def plot_linear_stability(result, ax=None, **kwargs):
 
 
 def plot_spectrum(result, ax=None, **kwargs):
-    """Welch PSD of a :class:`~railhunt.analysis.spectrum.DominantFrequency` with its peak."""
+    """Welch PSD of a :class:`~railhunt.dynamics.spectrum.DominantFrequency` with its peak."""
     fig, ax = _axes(ax)
     ax.semilogy(result.frequencies_hz, result.psd, **kwargs)
     if np.isfinite(result.frequency_hz):
