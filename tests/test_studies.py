@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from railhunt.dynamics import studies as S
+from railhunt.studies import studies as S
 from railhunt.studies.hunting import LimitCycleResult
 from railhunt.studies.simulate import BODIES, simulate
 from railhunt.vehicle.parameters import load_parameters

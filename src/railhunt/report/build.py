@@ -202,7 +202,7 @@ class _Builder:
                                                     "(seed Fig. 11 shows max |y|, the two together)")
 
     def frequency(self, s: Section):
-        from railhunt.dynamics import studies
+        from railhunt.studies import studies
 
         res = studies.frequency_versus_speed(self.store["sweep"], self.params)
         self.store["frequency"] = res
@@ -210,7 +210,7 @@ class _Builder:
         self.fig(s, res.plot(), "frequency.png", "Dominant frequency of bogie 2 versus speed, with Klingel's (seed Fig. 17)")
 
     def bifurcation(self, s: Section):
-        from railhunt.dynamics import studies
+        from railhunt.studies import studies
 
         speeds = np.arange(10.0, 56.0 + 1e-9, 2.0 if self.quick else 1.0)
         res = studies.bifurcation_diagram(speeds, self.params, scheduler=self.scheduler,
@@ -222,7 +222,7 @@ class _Builder:
         self.fig(s, res.plot(), "bifurcation.png", "Local maxima of bogie 2's lateral displacement, runs started on and off the large cycle")
 
     def chaos(self, s: Section):
-        from railhunt.dynamics import wagon_chaos
+        from railhunt.studies import wagon_chaos
 
         if self.quick:
             speeds = [30.0, 46.0, 52.0, 56.0]
@@ -259,7 +259,7 @@ class _Builder:
                      "bifurcation_classes.png", "Bifurcation diagram with the class of motion at every scanned speed")
 
     def kclear(self, s: Section):
-        from railhunt.dynamics import studies
+        from railhunt.studies import studies
 
         kw = dict(ramp_rate=0.05, refine_tol=0.25, refine_duration=20.0, duration=20.0) if self.quick else {}
         res = studies.impact_stiffness_study(params=self.params, scheduler=self.scheduler,
