@@ -5,7 +5,7 @@ import xarray as xr
 from railhunt.studies.simulate import BODIES, SimulationResult
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.parameters import load_parameters
-from railhunt.vehicle.wagon import carbody_map
+from reference.y25_handwritten import carbody_map
 
 
 def run(t, lateral=None, speed=25.0, lateral_force=None, vertical_force=25e3, status="ok",

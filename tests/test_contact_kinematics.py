@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from railhunt.vehicle import kernel as K
+from railhunt.vehicle import wheel_contact as K
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.wagon import WagonModel
 
@@ -29,14 +29,14 @@ def wagon(request):
 
 
 def _table(m, y, col):
-    ti, ts = K._table_position.py_func(y, m.p)
+    ti, ts = m.table_position(y)
     return K._lin.py_func(m.tab, ti, ts, col)
 
 
 def _rigid_pose(m, y):
-    ti, ts = K._table_position.py_func(y, m.p)
-    z = K._hermite.py_func(m.tab, ti, ts, m.p[K.P_TAB_DY], K.T_LIFT, K.T_DLIFT)
-    phi = K._hermite.py_func(m.tab, ti, ts, m.p[K.P_TAB_DY], K.T_ROLL, K.T_DROLL)
+    ti, ts = m.table_position(y)
+    z = K._hermite.py_func(m.tab, ti, ts, m.table_step(), K.T_LIFT, K.T_DLIFT)
+    phi = K._hermite.py_func(m.tab, ti, ts, m.table_step(), K.T_ROLL, K.T_DROLL)
     return z, phi
 
 
@@ -66,7 +66,7 @@ def test_wheelset_at_rest_rolls_without_spurious_creep(wagon, y_mm):
     m, x0 = wagon
     y = y_mm * 1e-3
     aux = m.auxiliary(0.0, _displaced(m, x0, y), V)
-    r0 = m.p[K.P_RC0]
+    r0 = m.rolling_radius()
     for side in range(2):
         r = _table(m, y, K.T_SIDE + side * K.T_PER_SIDE + K.T_RADIUS) if m.formulation == "rigid" else \
             _table(m, y, K.T_ELASTIC + 2 * side * K.T_PER_POINT + K.T_E_RADIUS)
@@ -114,7 +114,7 @@ def _first_order(m, y, yd, psi, psid, side):
     it there; −ψ of the textbooks' tread form is this with cos γ = 1).
     """
     s = 1.0 if side == 0 else -1.0
-    r0 = m.p[K.P_RC0]
+    r0 = m.rolling_radius()
     base = K.T_SIDE + side * K.T_PER_SIDE
     r = _table(m, y, base + K.T_RADIUS)
     b = _table(m, y, base + K.T_LEVER)
@@ -179,7 +179,8 @@ def test_elastic_wheel_lifts_without_stopping():
     assert aux[L.AUX_WHEEL] == 0.0 and aux[L.AUX_WHEEL + PW] == 0.0
     assert d[L.E_QD] < -0.5 * m.params.gravity.g       # falls (springs above push it down too)
     args = m.args([0.0], [V])
-    assert K.wagon_check.py_func(0.0, x, args) == 0
+    from railhunt.vehicle import kernel
+    assert kernel.vehicle_check.py_func(0.0, x, args) == 0
 
 
 def _single_point_share():

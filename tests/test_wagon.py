@@ -105,13 +105,13 @@ def test_normal_force_iteration_converges(model):
     # docs/equations.md §W5: creep forces depend on N, the normal-force solve is a fixed point;
     # the default number of iterations reproduces the converged accelerations to 1 %
     states = _random_states(model, 8, seed=5)
-    default = int(model.p[K.P_NITER])
+    default = int(model.p[K.G_NITER])
     errs = []
     for x in states:
         d = model.rhs(0.0, x, 30.0)
-        model.p[K.P_NITER] = 12
+        model.p[K.G_NITER] = 12
         ref = model.rhs(0.0, x, 30.0)
-        model.p[K.P_NITER] = default
+        model.p[K.G_NITER] = default
         acc = slice(L.N_DOF, L.N_MECH)
         errs.append(np.max(np.abs(d[acc] - ref[acc])) / np.max(np.abs(ref[acc])))
     assert max(errs) < 1e-2

@@ -457,7 +457,7 @@ def _stop_message(code: int, t_stop: float, x, model: WagonModel) -> tuple[str, 
         stop = dict(time_s=float(t_stop), body=f"wheelset{i + 1}", where="", quantity="lateral displacement",
                     value=y_mm, unit="mm")
         return "derailed", (f"derailed: wheelset {i + 1} lateral displacement {y_mm:.2f} mm beyond "
-                            f"the contact table (±{1e3 * model.p[K.P_YLIM]:.2f} mm) at t = {t_stop:.4f} s"), stop
+                            f"the contact table (±{1e3 * model.derailment_limit():.2f} mm) at t = {t_stop:.4f} s"), stop
     names = model.state_table()
     k = int(np.argmax(np.abs(np.where(np.isfinite(x), x, 0.0))))
     stop = dict(time_s=float(t_stop), body=body_of_state(names[k][0]), where="", quantity=names[k][0],

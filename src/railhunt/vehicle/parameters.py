@@ -352,3 +352,8 @@ def describe(params: WagonParameters) -> list[tuple[str, Any, str, str]]:
 
     walk(params, "")
     return rows
+
+
+def unit_table() -> dict[str, str]:
+    """Unit of every Y25 parameter by its dotted key (a vehicle description's ``[parameters]``)."""
+    return {key: unit for key, _, unit, _ in describe(load_parameters())}

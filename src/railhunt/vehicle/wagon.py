@@ -1,34 +1,26 @@
-"""The wagon model: parameters + contact table → the arrays the compiled kernel runs on.
+"""The Y25 wagon: the built-in description ``y25_empty`` assembled with a validated
+:class:`~railhunt.vehicle.parameters.WagonParameters` (the seed's studies read its parameters by name).
 
-:class:`WagonModel` is the readable front of :mod:`railhunt.vehicle.kernel`. It builds the
-parameter vector, the symmetrised contact table on a uniform grid in SI units, and the
-bogie–carbody mass matrix; it finds the static equilibrium and evaluates the right-hand side
-(compiled or as plain Python).
+:class:`WagonModel` is a :class:`~railhunt.vehicle.model.VehicleModel` with the Y25's named
+parameters, its contact table, the carbody map and the mechanical energy of its check.
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import math
-import os
-from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
+from railhunt.vehicle import wheel_contact as W
+from railhunt.vehicle.description import load_description
+from railhunt.vehicle.model import VehicleModel
 from railhunt.vehicle.parameters import WagonParameters, load_parameters, to_dict
+from railhunt.vehicle.tables import profile_contact_table
 
 
 # --- contact table --------------------------------------------------------------------------------
-def _cache_dir() -> Path:
-    base = os.environ.get("RAILHUNT_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "railhunt")
-    return Path(base)
-
-
 def wagon_contact_table(params: WagonParameters, *, nominal_load: float | None = None, cache: bool = True):
     """The rolled contact table of the wagon's wheel and rail (cached on disk by its inputs).
 
@@ -44,46 +36,12 @@ def wagon_contact_table(params: WagonParameters, *, nominal_load: float | None =
         Reuse a table computed before with the same inputs (``$RAILHUNT_CACHE`` or
         ``~/.cache/railhunt``).
     """
-    from railhunt.contact.geometry import TrackGeometry
-    from railhunt.contact.table import ContactTable, contact_table
-    from railhunt.profiles import builtin_profile
-
     c = params.contact
     if nominal_load is None:
         nominal_load = static_wheel_load(params)
-    key = dict(to_dict(c), r0=params.geometry.wheel_radius, b0=params.geometry.half_tape_circle_distance,
-               n0=nominal_load, version=4)
-    for prof in ("wheel", "rail"):
-        path = Path(getattr(c, prof))
-        if path.is_file():
-            key[prof + "_sha"] = hashlib.sha256(path.read_bytes()).hexdigest()
-    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
-    cfile = _cache_dir() / f"contact_{digest}.nc"
-    if cache and cfile.is_file():
-        try:
-            return ContactTable.load_netcdf(cfile)
-        except Exception:       # a corrupt cache entry is recomputed
-            pass
-    inclination = c.rail_inclination
-    wheel = builtin_profile(c.wheel, "wheel")
-    if c.rail.lower() == "uic60":
-        rail = builtin_profile(c.rail, "rail", inclination=inclination)
-        inclination = 0.0       # the built-in rail comes inclined
-    else:
-        rail = builtin_profile(c.rail, "rail")
-    d_mm = 2000.0 * params.geometry.wheel_radius
-    geom = TrackGeometry(gauge=1000.0 * c.gauge, inclination=inclination,
-                         tape_circle_distance=2000.0 * params.geometry.half_tape_circle_distance,
-                         diameter_left=d_mm, diameter_right=d_mm)
-    table = contact_table(wheel, rail, geom, y_max=1000.0 * c.y_max, dy=1000.0 * c.dy,
-                          normal_load=nominal_load, shear_modulus=c.shear_modulus, poisson=c.poisson_ratio)
-    if cache:
-        try:
-            cfile.parent.mkdir(parents=True, exist_ok=True)
-            table.save_netcdf(cfile)
-        except OSError:
-            pass
-    return table
+    return profile_contact_table(c.wheel, c.rail, c.rail_inclination, c.gauge,
+                                 2.0 * params.geometry.half_tape_circle_distance, params.geometry.wheel_radius,
+                                 c.y_max, c.dy, nominal_load, c.shear_modulus, c.poisson_ratio, cache=cache)
 
 
 def static_wheel_load(params: WagonParameters) -> float:
@@ -92,158 +50,15 @@ def static_wheel_load(params: WagonParameters) -> float:
     return total * params.gravity.g / 8.0
 
 
-def kernel_table(table, symmetric: bool = True, spreading_load: float = 0.0):
-    """Contact table → (array (n, kernel.N_TABLE_COLS) in SI, y0 [m], dy [m], y_max [m]).
-
-    Columns (:mod:`kernel` ``T_*``): the wheelset's lift and roll with their node slopes (for
-    the cubic Hermite interpolation of the rigid formulation), one contact point per wheel
-    (radius, angle, lateral lever, creep coefficients), and for the elastic formulation two
-    point slots per wheel (:func:`railhunt.vehicle.contact_points.point_slots`).
-
-    Lift is taken relative to the centred wheelset. With ``symmetric`` (same profiles and
-    diameters on both sides) the table is made exactly mirror-symmetric in floating point:
-    lift(−y) = lift(y), roll(−y) = −roll(y), right(y) = left(−y), averaging the two computed
-    halves, so that a centred wagon stays exactly centred. Node derivatives of lift and roll
-    are central differences (one-sided at the ends).
-
-    ``spreading_load`` [N] > 0 replaces the rigid table's lift, roll and single points by those
-    of the wheelset pressed onto its rails by that total vertical load, both points of a wheel
-    sharing it by their Hertz approaches (:func:`~railhunt.vehicle.contact_points.elastic_equilibrium_table`):
-    a rigid table has kinks where the contact point jumps, which make the inertia of the
-    constrained motion (m·z''·ẏ²) impulsive; the loaded wheelset spreads each jump over the
-    distance in which the second point's gap closes by the Hertz approach, every column
-    together. 0 keeps the raw rigid table.
-    """
-    from railhunt.vehicle.contact_points import elastic_equilibrium_table, point_slots
-
-    y = np.asarray(table.y, dtype=float) * 1e-3
-    n = y.size
-    dy = (y[-1] - y[0]) / (n - 1)
-    if not np.allclose(np.diff(y), dy, rtol=1e-9, atol=1e-12):
-        raise RailhuntInputError("contact table grid is not uniform")
-    lift = table["lift"] * 1e-3
-    roll = np.asarray(table["roll"], dtype=float)
-    cols = {}
-    for side, sgn in (("left", 1.0), ("right", -1.0)):
-        cols[side] = [table[f"radius_{side}"] * 1e-3,
-                      np.asarray(table[f"contact_angle_{side}"], dtype=float),
-                      sgn * (table[f"contact_Y_{side}"] * 1e-3 - y),
-                      table[f"f11_{side}"], table[f"f22_{side}"], table[f"f23_{side}"], table[f"f33_{side}"]]
-    slots = {side: point_slots(table, side) for side in ("left", "right")}
-    if symmetric:
-        if n % 2 == 0 or abs(y[0] + y[-1]) > 1e-12:
-            raise RailhuntInputError("a symmetric contact table needs a grid symmetric about y = 0")
-        k = np.arange(n) - n // 2
-        y = k * dy                                       # exact mirror grid
-        lift = 0.5 * (lift + lift[::-1])
-        roll = 0.5 * (roll - roll[::-1])
-        left = [0.5 * (a + b[::-1]) for a, b in zip(cols["left"], cols["right"])]
-        right = [a[::-1].copy() for a in left]
-        cols = {"left": left, "right": right}
-        # slots: the left wheel's, mirrored (averaging could mix two zones' points)
-        slots["right"] = slots["left"][::-1].copy()
-    if spreading_load > 0.0:
-        n0 = float(table.attrs["normal_load_N"])
-        lift, roll, eq = elastic_equilibrium_table(slots["left"], slots["right"], lift, roll, spreading_load, n0)
-        if symmetric:   # the equilibrium is mirror-symmetric up to rounding: make it exact
-            lift = 0.5 * (lift + lift[::-1])
-            roll = 0.5 * (roll - roll[::-1])
-            eq["right"] = {key: v[::-1].copy() for key, v in eq["left"].items()}
-        for side in ("left", "right"):
-            e = eq[side]
-            cols[side] = [e["radius"], e["angle"], e["lever"], e["f11"], e["f22"], e["f23"], e["f33"]]
-    i0 = int(np.argmin(np.abs(y)))
-    lift = lift - lift[i0]
-    arr = np.zeros((n, K.N_TABLE_COLS))
-    arr[:, K.T_LIFT] = lift
-    arr[:, K.T_ROLL] = roll
-    arr[:, K.T_DLIFT] = np.gradient(lift, dy)
-    arr[:, K.T_DROLL] = np.gradient(roll, dy)
-    if symmetric:   # np.gradient's central differences are mirror-exact; pin the centre node
-        arr[i0, K.T_DLIFT] = 0.0
-    for s, side in enumerate(("left", "right")):
-        for j, col in enumerate(cols[side]):
-            arr[:, K.T_SIDE + s * K.T_PER_SIDE + j] = col
-        for slot in range(2):
-            c0 = K.T_ELASTIC + (2 * s + slot) * K.T_PER_POINT
-            arr[:, c0:c0 + K.T_E_DGAP] = slots[side][:, slot, :]
-            gap = slots[side][:, slot, 0]
-            # node slopes of the gap where the point exists on both neighbours (else flat: an
-            # absent point's gap is a placeholder, far from any contact)
-            dgap = np.gradient(gap, dy)
-            near = gap < 1e-2
-            ok = near & np.concatenate([[True], near[:-1]]) & np.concatenate([near[1:], [True]])
-            arr[:, c0 + K.T_E_DGAP] = np.where(ok, dgap, 0.0)
-    if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.isfinite(arr))[0]
-        raise RailhuntInputError(f"contact table has a non-finite value at y = {y[bad[0]]:.5f} m")
-    return np.ascontiguousarray(arr), float(y[0]), float(dy), float(y[-1])
 
 
-# --- bogie–carbody block ---------------------------------------------------------------------------
-def carbody_map(params: WagonParameters) -> np.ndarray:
-    """T (5×9): carbody (y, z, roll, pitch, yaw) from (y, z, roll, yaw) of both bogies and carbody roll.
-
-    The carbody hangs on the two pivots (spherical joints at height h_p, at ±l_c): seed eq. (11)
-    with the pivots where they are (docs/equations.md §B1).
-    """
-    g = params.geometry
-    lc = g.half_pivot_distance
-    db = g.pivot_height - params.bogie.cg_height
-    dc = g.pivot_height - params.carbody.cg_height
-    T = np.zeros((5, 9))
-    # y_c = ½(y5 − d_b φ5 + y6 − d_b φ6) + d_c φ_c
-    T[0, 0], T[0, 2], T[0, 4], T[0, 6], T[0, 8] = 0.5, -0.5 * db, 0.5, -0.5 * db, dc
-    T[1, 1], T[1, 5] = 0.5, 0.5                      # z_c = ½(z5 + z6)
-    T[2, 8] = 1.0                                    # roll
-    T[3, 1], T[3, 5] = -0.5 / lc, 0.5 / lc           # χ_c = (z6 − z5)/(2 l_c)
-    # ψ_c = (y5 − d_b φ5 − y6 + d_b φ6)/(2 l_c)
-    T[4, 0], T[4, 2], T[4, 4], T[4, 6] = 0.5 / lc, -0.5 * db / lc, -0.5 / lc, 0.5 * db / lc
-    return T
-
-
-def block_mass_matrix(params: WagonParameters, T: np.ndarray) -> np.ndarray:
-    """M_B = diag(bogies) + Tᵀ diag(carbody) T (9×9) [kg, kg m]."""
-    b, c = params.bogie, params.carbody
-    mb = np.diag([b.mass, b.mass, b.inertia_roll, b.inertia_yaw] * 2 + [0.0])
-    mc = np.diag([c.mass, c.mass, c.inertia_roll, c.inertia_pitch, c.inertia_yaw])
-    return mb + T.T @ mc @ T
-
-
-def block_inverse(M: np.ndarray) -> np.ndarray:
-    """Inverse of M with exact zeros between its uncoupled blocks (keeps symmetric states exact)."""
-    n = M.shape[0]
-    coupled = (M != 0.0)
-    label = -np.ones(n, dtype=int)
-    for start in range(n):
-        if label[start] >= 0:
-            continue
-        stack = [start]
-        label[start] = start
-        while stack:
-            k = stack.pop()
-            for j in np.nonzero(coupled[k])[0]:
-                if label[j] < 0:
-                    label[j] = start
-                    stack.append(j)
-    inv = np.zeros_like(M)
-    for lab in np.unique(label):
-        idx = np.nonzero(label == lab)[0]
-        inv[np.ix_(idx, idx)] = np.linalg.inv(M[np.ix_(idx, idx)])
-    return inv
-
-
-# --- the model --------------------------------------------------------------------------------------
-@dataclass
-class WagonModel:
-    """The 25-DOF wagon, ready for the compiled kernel.
+class WagonModel(VehicleModel):
+    """The 25-DOF Y25 wagon, assembled from ``railhunt/data/vehicles/y25_empty.toml``.
 
     Parameters
     ----------
     params : WagonParameters, optional
         Default: the embedded empty Y25 wagon.
-    table : ContactTable, optional
-        Default: computed (and cached) from ``params.contact``.
     creep, friction : bool
         Switch the creep forces and all dry friction off (for energy checks); with friction off
         the Kolsch elements act as their slip springs C_g only.
@@ -251,130 +66,33 @@ class WagonModel:
         Fixed-point iterations between normal and creep forces (docs/equations.md §W5).
     formulation : {"rigid", "elastic"}, optional
         Wheel–rail contact formulation; default ``params.contact.formulation``.
+    vehicle : str or Path
+        The description to assemble with these parameters (default the built-in ``y25_empty``).
     """
 
-    params: WagonParameters = None
-    table: object = None
-    creep: bool = True
-    friction: bool = True
-    normal_iterations: int = 2
-    formulation: str = None
-    p: np.ndarray = field(init=False, repr=False)
-    tab: np.ndarray = field(init=False, repr=False)
-    tmat: np.ndarray = field(init=False, repr=False)
-    minv: np.ndarray = field(init=False, repr=False)
-    aux: np.ndarray = field(init=False, repr=False)
-    work: np.ndarray = field(init=False, repr=False)
-    ref: np.ndarray = field(init=False, repr=False)
-
-    def __post_init__(self):
-        if self.params is None:
-            self.params = load_parameters()
-        if self.table is None:
-            self.table = wagon_contact_table(self.params)
-        if self.formulation is None:
-            self.formulation = self.params.contact.formulation
-        if self.formulation not in ("rigid", "elastic"):
-            raise RailhuntInputError(f"contact formulation must be 'rigid' or 'elastic', got {self.formulation!r}")
-        if self.formulation != self.params.contact.formulation:   # the parameters say what runs
-            self.params = self.params.replace(**{"contact.formulation": self.formulation})
-        # the elastic formulation measures its gaps from the raw rigid pose
-        spread = (self.params.contact.rigid_spreading_load * 2.0 * static_wheel_load(self.params)
-                  if self.formulation == "rigid" else 0.0)
-        self.tab, y0, dy, ymax = kernel_table(self.table, symmetric=True, spreading_load=spread)
-        self.tmat = carbody_map(self.params)
-        self.mass_matrix = block_mass_matrix(self.params, self.tmat)
-        self.minv = block_inverse(self.mass_matrix)
-        self.p = self._parameter_vector(y0, dy, ymax)
-        self.aux = np.zeros(L.N_AUX)
-        self.work = np.zeros(128)
-        self.ref = np.zeros((5, K.N_FRICTION))
-
-    def _parameter_vector(self, y0, dy, ymax) -> np.ndarray:
-        P = self.params
-        p = np.zeros(K.N_PARAM)
-        w, b, c, g = P.wheelset, P.bogie, P.carbody, P.geometry
-        p[K.P_MW], p[K.P_IWX], p[K.P_IWY], p[K.P_IWZ], p[K.P_HW] = w.mass, w.inertia_roll, w.inertia_pitch, w.inertia_yaw, w.cg_height
-        p[K.P_MB], p[K.P_IBX], p[K.P_IBZ], p[K.P_HB] = b.mass, b.inertia_roll, b.inertia_yaw, b.cg_height
-        p[K.P_MC], p[K.P_ICX], p[K.P_ICY], p[K.P_ICZ], p[K.P_HC] = c.mass, c.inertia_roll, c.inertia_pitch, c.inertia_yaw, c.cg_height
-        p[K.P_R0], p[K.P_B0], p[K.P_LW], p[K.P_LC] = g.wheel_radius, g.half_tape_circle_distance, g.half_wheelbase, g.half_pivot_distance
-        p[K.P_AF], p[K.P_AS], p[K.P_HP], p[K.P_HA] = g.half_suspension_spacing, g.half_side_bearer_spacing, g.pivot_height, g.primary_height
-        for d, direction in enumerate((P.primary.longitudinal, P.primary.lateral, P.primary.vertical)):
-            p[K.P_CH + d] = direction.c_stick
-            p[K.P_CG + d] = direction.c_slip
-            p[K.P_FD + d] = direction.friction_force
-        p[K.P_CLX], p[K.P_CLY], p[K.P_CLZ] = (P.primary.longitudinal.clearance, P.primary.lateral.clearance,
-                                              P.primary.vertical.clearance)
-        p[K.P_SHARP], p[K.P_KCLEAR] = P.primary.sharpness, P.primary.impact_stiffness
-        pv = P.pivot
-        p[K.P_MU_PIV], p[K.P_RPIV_XY], p[K.P_RPIV_Z], p[K.P_KPIV] = pv.friction_coefficient, pv.radius_roll_pitch, pv.radius_yaw, pv.stick_stiffness
-        sb = P.side_bearer
-        p[K.P_SB_F0], p[K.P_SB_K], p[K.P_SB_TRAVEL] = sb.preload, sb.stiffness, sb.travel
-        p[K.P_SB_C], p[K.P_SB_MU], p[K.P_SB_KH] = sb.damping, sb.friction_coefficient, sb.stick_stiffness
-        p[K.P_MU] = P.contact.friction_coefficient
-        p[K.P_N0] = float(self.table.attrs.get("normal_load_N", static_wheel_load(P)))
-        p[K.P_G] = P.gravity.g
-        i0 = int(np.argmin(np.abs(np.arange(self.tab.shape[0]) * dy + y0)))
-        p[K.P_RC0] = self.tab[i0, K.T_SIDE + K.T_RADIUS]
-        p[K.P_NITER] = self.normal_iterations
-        p[K.P_CREEP_ON] = 1.0 if self.creep else 0.0
-        p[K.P_FRICTION_ON] = 1.0 if self.friction else 0.0
-        p[K.P_TAB_Y0], p[K.P_TAB_DY], p[K.P_TAB_N] = y0, dy, self.tab.shape[0]
-        p[K.P_YLIM] = ymax - dy
-        p[K.P_FORMULATION] = K.ELASTIC if self.formulation == "elastic" else K.RIGID
-        p[K.P_CONTACT_DAMPING] = P.contact.normal_damping
-        return p
-
-    @property
-    def n_state(self) -> int:
-        """Length of the state vector (84 rigid, 100 elastic)."""
-        return L.n_state(self.formulation)
-
-    def state_table(self):
-        """(name, unit, description) of every state, in state order."""
-        return L.state_table(self.formulation)
-
-    # -- evaluation -------------------------------------------------------------------------------
-    def args(self, speed_t, speed_v):
-        """The kernel's ``args`` tuple for a speed profile (knots [s], [m/s])."""
-        return (self.p, self.tab, np.ascontiguousarray(speed_t, dtype=float),
-                np.ascontiguousarray(speed_v, dtype=float), self.minv, self.tmat, self.aux, self.work, self.ref)
-
-    def rhs(self, t, x, speed=25.0, compiled=True):
-        """dx/dt at one state for a constant speed [m/s] (compiled kernel or plain Python)."""
-        dxdt = np.zeros(self.n_state)
-        args = self.args([0.0], [speed])
-        self.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-        fn = K.wagon_eval if compiled else _python_kernel()
-        fn(t, np.asarray(x, dtype=float), dxdt, *args)
-        return dxdt
-
-    def auxiliary(self, t, x, speed=25.0):
-        """The kernel's auxiliary outputs at one state (a copy of ``aux``)."""
-        self.rhs(t, x, speed)
-        return self.aux.copy()
-
-    def place_wheelsets(self, x, dy) -> np.ndarray:
-        """A copy of state ``x`` with every wheelset moved laterally by ``dy`` [m].
-
-        Elastic formulation: each wheelset's vertical position and roll follow the rigid pose
-        at its new y, keeping its sink into the rails (so the wheels neither lift nor dig in).
-        """
-        x = np.array(x, dtype=float)
-        h = self.p[K.P_TAB_DY]
-        for i in range(L.N_WHEELSETS):
-            y_old = x[L.ws(i, 1)]
-            x[L.ws(i, 1)] = y_old + dy
-            if self.formulation == "elastic":
-                for col, dcol, j in ((K.T_LIFT, K.T_DLIFT, 0), (K.T_ROLL, K.T_DROLL, 1)):
-                    old = K._hermite.py_func(self.tab, *K._table_position.py_func(y_old, self.p), h, col, dcol)[0]
-                    new = K._hermite.py_func(self.tab, *K._table_position.py_func(y_old + dy, self.p), h, col, dcol)[0]
-                    x[L.E_Q + 2 * i + j] += new - old
-        return x
-
-    def zero_state(self) -> np.ndarray:
-        """Centred wagon at rest; elastic: wheelsets at their rigid pose (not yet sunk in)."""
-        return np.zeros(self.n_state)
+    def __init__(self, params: WagonParameters | None = None, creep: bool = True, friction: bool = True,
+                 normal_iterations: int = 2, formulation: str | None = None, vehicle="y25_empty"):
+        if params is None:
+            params = load_parameters()
+        if formulation is None:
+            formulation = params.contact.formulation
+        if formulation not in ("rigid", "elastic"):
+            raise RailhuntInputError(f"contact formulation must be 'rigid' or 'elastic', got {formulation!r}")
+        if formulation != params.contact.formulation:   # the parameters say what runs
+            params = params.replace(**{"contact.formulation": formulation})
+        self.params = params
+        self.formulation = formulation
+        self.normal_iterations = normal_iterations
+        desc = load_description(vehicle, parameters=to_dict(params))
+        desc.normal_iterations = normal_iterations
+        self._build(desc, creep, friction, cache=True)
+        a = self.assembly
+        self.table = next(iter(a.tables.values()))
+        self.tab = a.tab[0]
+        carbody = [b.name for b in desc.bodies].index("carbody")
+        self.tmat = a.tmat[carbody, 1:6]          # carbody (y, z, roll, pitch, yaw) from the block
+        self.mass_matrix = a.mass_matrix
+        self.minv = a.minv
 
     def static_equilibrium(self, speed=10.0, tol=1e-9):
         """The centred wagon settled under gravity and preloads (friction states K = 0).
@@ -445,51 +163,23 @@ class WagonModel:
         return float(_energy(self, np.asarray(x, dtype=float), float(speed)))
 
 
-def _python_kernel():
-    """The kernel as plain Python (``.py_func``), with its callees also as plain Python."""
-    import railhunt.vehicle.kernel as kmod
-    return _PyKernel(kmod)
-
-
-class _PyKernel:
-    """Runs ``wagon_eval`` uncompiled: swaps the module's jitted helpers for their py_funcs."""
-
-    def __init__(self, kmod):
-        self.kmod = kmod
-
-    def __call__(self, *args):
-        import railhunt.vehicle.kernel as kmod
-        names = [n for n in dir(kmod) if hasattr(getattr(kmod, n), "py_func")]
-        saved = {n: getattr(kmod, n) for n in names}
-        try:
-            for n in names:
-                setattr(kmod, n, saved[n].py_func)
-            return saved["wagon_eval"].py_func(*args)
-        finally:
-            for n, f in saved.items():
-                setattr(kmod, n, f)
-
-
 def _energy(model: WagonModel, x: np.ndarray, speed: float) -> float:
     P = model.params
     q = x[:L.N_DOF]
     qd = x[L.N_DOF:L.N_MECH]
     tab = model.tab
-    p = model.p
+    rw = model.assembly.rw[0]
     w = P.wheelset
     g = P.gravity.g
     e = 0.0
-    zs, phis = [], []
     for i in range(4):
-        ti, ts = K._table_position.py_func(q[L.ws(i, 1)], p)
-        z, dz, _ = K._hermite.py_func(tab, ti, ts, p[K.P_TAB_DY], K.T_LIFT, K.T_DLIFT)
-        phi, dphi, _ = K._hermite.py_func(tab, ti, ts, p[K.P_TAB_DY], K.T_ROLL, K.T_DROLL)
-        zs.append(z)
-        phis.append(phi)
+        ti, ts = W.table_position.py_func(q[L.ws(i, 1)], rw[K.RW_Y0], rw[K.RW_DY], int(rw[K.RW_N]))
+        z, dz, _ = W._hermite.py_func(tab, ti, ts, rw[K.RW_DY], W.T_LIFT, W.T_DLIFT)
+        phi, dphi, _ = W._hermite.py_func(tab, ti, ts, rw[K.RW_DY], W.T_ROLL, W.T_DROLL)
         yd = qd[L.ws(i, 1)]
         e += 0.5 * w.mass * (qd[L.ws(i, 0)] ** 2 + yd ** 2 + (dz * yd) ** 2)
         # spin: ½ I_y (Ω² − Ω0²) with Ω = V/r_c0 + χ̇ (Ω0 = V/r_c0 at the speed of the check)
-        om0 = speed / model.p[K.P_RC0]
+        om0 = speed / rw[K.RW_RC0]
         e += 0.5 * w.inertia_roll * (dphi * yd) ** 2 + 0.5 * w.inertia_pitch * ((om0 + qd[L.ws(i, 2)]) ** 2 - om0 ** 2)
         e += 0.5 * w.inertia_yaw * qd[L.ws(i, 3)] ** 2
         e += w.mass * g * z

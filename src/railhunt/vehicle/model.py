@@ -1,0 +1,224 @@
+"""An assembled vehicle as an object of the Python API: :class:`VehicleModel`.
+
+It holds the arrays of :mod:`railhunt.vehicle.assembly`, the names and units of every state and
+output, and evaluates the compiled right-hand side (or the same code as plain Python) at any
+state and speed; it finds the static equilibrium. Every study takes such a model.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from railhunt.errors import RailhuntInputError
+from railhunt.vehicle import kernel as K
+from railhunt.vehicle import wheel_contact as W
+from railhunt.vehicle.assembly import Assembly, assemble
+from railhunt.vehicle.description import VehicleDescription, load_description
+
+
+class VehicleModel:
+    """A vehicle assembled from its description, ready for the compiled kernel.
+
+    Parameters
+    ----------
+    vehicle : str, Path or VehicleDescription
+        A built-in vehicle name (``railhunt.vehicle.description.builtin_vehicles()``), a
+        description file, or a description already loaded. Default: the empty Y25 wagon.
+    parameters : dict, optional
+        Parameter values over the description's (nested, SI).
+    creep, friction : bool
+        Switch the creep forces and all dry friction off (for energy and linear checks).
+    cache : bool
+        Reuse contact tables computed before (on disk).
+    """
+
+    def __init__(self, vehicle="y25_empty", *, parameters=None, creep=True, friction=True, cache=True):
+        if isinstance(vehicle, VehicleDescription):
+            desc = vehicle
+        else:
+            desc = load_description(vehicle, parameters=parameters)
+        self._build(desc, creep, friction, cache)
+
+    def _build(self, desc, creep, friction, cache):
+        self.description = desc
+        self.creep = creep
+        self.friction = friction
+        a = self.assembly = assemble(desc, creep=creep, friction=friction, cache=cache)
+        self.p = a.g                   # global reals; p[K.P_FRICTION_MODE] is switched by the solvers
+        self.aux = np.zeros(len(a.aux_names))
+        self.work = np.zeros(K.work_size(a.iw.shape[0], a.bb.shape[0], a.blk.shape[0]))
+        self.ref = np.zeros((5, max(int(a.g[K.G_NK]), a.ji.shape[0], 1)))
+
+    # -- names -------------------------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self.description.name
+
+    @property
+    def n_state(self) -> int:
+        return self.assembly.n_state
+
+    def state_table(self):
+        """(name, unit, description) of every state, in state order."""
+        return list(self.assembly.states)
+
+    def state_kinds(self) -> np.ndarray:
+        """Kind of every state: 0 a coordinate, 1 a rate, 2 a first-order state."""
+        return self.assembly.kinds.copy()
+
+    def index(self, name: str) -> int:
+        """Index of the state called ``name``."""
+        for k, row in enumerate(self.assembly.states):
+            if row[0] == name:
+                return k
+        raise RailhuntInputError(f"{self.name} has no state {name!r}")
+
+    def aux_index(self, name: str) -> int:
+        """Index of the auxiliary output called ``name``."""
+        for k, (n, _) in enumerate(self.assembly.aux_names):
+            if n == name:
+                return k
+        raise RailhuntInputError(f"{self.name} has no output {name!r}")
+
+    @property
+    def n_wheelsets(self) -> int:
+        return self.assembly.iw.shape[0]
+
+    def wheelset_states(self, i: int) -> dict:
+        """State indices of wheelset ``i``: {'y': k, 'y_rate': k, ...} (only those that exist)."""
+        iw = self.assembly.iw[i]
+        out = {}
+        for key, col in (("x", K.IW_X), ("y", K.IW_Y), ("z", K.IW_Z), ("roll", K.IW_ROLL), ("yaw", K.IW_YAW),
+                         ("pitch", K.IW_PITCH), ("x_rate", K.IW_XD), ("y_rate", K.IW_YD), ("z_rate", K.IW_ZD),
+                         ("roll_rate", K.IW_ROLLD), ("yaw_rate", K.IW_YAWD), ("spin_rate", K.IW_SPIN)):
+            if iw[col] >= 0:
+                out[key] = int(iw[col])
+        return out
+
+    def table_position(self, y, i: int = 0):
+        """Interval index and fraction of y [m] on wheelset ``i``'s contact table."""
+        rw = self.assembly.rw[i]
+        return W.table_position.py_func(y, rw[K.RW_Y0], rw[K.RW_DY], int(rw[K.RW_N]))
+
+    def table_step(self, i: int = 0) -> float:
+        """Grid step [m] of wheelset ``i``'s contact table."""
+        return float(self.assembly.rw[i, K.RW_DY])
+
+    def rolling_radius(self, i: int = 0) -> float:
+        """Nominal rolling radius r0 [m] of wheelset ``i`` (the table's at y = 0): Ω0 = V/r0."""
+        return float(self.assembly.rw[i, K.RW_RC0])
+
+    def derailment_limit(self, i: int = 0) -> float:
+        """|y| [m] beyond which wheelset ``i`` leaves its contact table."""
+        return float(self.assembly.rw[i, K.RW_YLIM])
+
+    # -- evaluation --------------------------------------------------------------------------------
+    def args(self, speed_t, speed_v):
+        """The kernel's ``args`` tuple for a speed profile (knots [s], [m/s])."""
+        a = self.assembly
+        return (self.p, a.tab, np.ascontiguousarray(speed_t, dtype=float), np.ascontiguousarray(speed_v, dtype=float),
+                a.minv, a.tmat, self.aux, self.work, self.ref, a.iw, a.rw, a.bb, a.blk, a.ie, a.re, a.jr, a.ji,
+                a.qpairs)
+
+    def rhs(self, t, x, speed=25.0, compiled=True):
+        """dx/dt at one state for a constant speed [m/s] (compiled kernel or plain Python)."""
+        dxdt = np.zeros(self.n_state)
+        args = self.args([0.0], [speed])
+        self.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
+        if compiled:
+            K.vehicle_rhs(float(t), np.asarray(x, dtype=float), dxdt, args)
+        else:
+            python_kernel()(float(t), np.asarray(x, dtype=float), dxdt, *args)
+        return dxdt
+
+    def auxiliary(self, t, x, speed=25.0):
+        """The kernel's auxiliary outputs at one state (a copy of ``aux``)."""
+        self.rhs(t, x, speed)
+        return self.aux.copy()
+
+    def zero_state(self) -> np.ndarray:
+        """Centred vehicle at rest (elastic wheelsets at their rigid pose, not yet sunk in)."""
+        return np.zeros(self.n_state)
+
+    def place_wheelsets(self, x, dy) -> np.ndarray:
+        """A copy of state ``x`` with every wheelset moved laterally by ``dy`` [m].
+
+        Elastic formulation: each wheelset's vertical position and roll follow the rigid pose
+        at its new y, keeping its sink into the rails (so the wheels neither lift nor dig in).
+        """
+        x = np.array(x, dtype=float)
+        a = self.assembly
+        for i in range(self.n_wheelsets):
+            iw, rw = a.iw[i], a.rw[i]
+            y_old = x[iw[K.IW_Y]]
+            x[iw[K.IW_Y]] = y_old + dy
+            if iw[K.IW_FORM] == W.ELASTIC:
+                tb = a.tab[iw[K.IW_TAB]]
+                for col, dcol, j in ((W.T_LIFT, W.T_DLIFT, K.IW_Z), (W.T_ROLL, W.T_DROLL, K.IW_ROLL)):
+                    pos = [W.table_position.py_func(yy, rw[K.RW_Y0], rw[K.RW_DY], int(rw[K.RW_N])) for yy in
+                           (y_old, y_old + dy)]
+                    old, new = (W._hermite.py_func(tb, i_, s_, rw[K.RW_DY], col, dcol)[0] for i_, s_ in pos)
+                    x[iw[j]] += new - old
+        return x
+
+    def static_equilibrium(self, speed=10.0, tol=1e-9):
+        """The centred vehicle settled under gravity and preloads (friction states K = 0).
+
+        First the coordinates a symmetric vehicle moves (vertical positions, pitch of the
+        bodies, wheelset x) with the steady spin rates; if the accelerations do not vanish then
+        (an asymmetric vehicle), every position except the spin angles.
+        """
+        from scipy.optimize import least_squares
+
+        x = self.zero_state()
+        states = self.assembly.states
+        kinds = self.assembly.kinds
+        qpairs = self.assembly.qpairs
+        rate_of = {int(q): int(r) for q, r in qpairs}
+        spin = [int(self.assembly.iw[i, K.IW_SPIN]) for i in range(self.n_wheelsets)]
+        pitch = {int(self.assembly.iw[i, K.IW_PITCH]) for i in range(self.n_wheelsets)}
+        positions = [k for k in rate_of if k not in pitch]
+        sym = [k for k in positions if states[k][0].endswith(("_z", "_pitch")) or
+               any(k == self.assembly.iw[i, K.IW_X] for i in range(self.n_wheelsets))]
+
+        def residual(vals, idx):
+            xx = x.copy()
+            xx[idx] = vals[:len(idx)]
+            xx[spin] = vals[len(idx):]
+            d = self.rhs(0.0, xx, speed)
+            return np.concatenate([d[[rate_of[k] for k in idx]], d[spin]])
+
+        def solve(idx):
+            v0 = np.concatenate([x[idx], x[spin]])
+            sol = least_squares(residual, v0, args=(idx,), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+            x[idx] = sol.x[:len(idx)]
+            x[spin] = sol.x[len(idx):]
+            d = self.rhs(0.0, x, speed)
+            return np.max(np.abs(d[kinds == 1]))
+
+        worst = solve(sym)
+        if worst > tol:
+            worst = solve(positions)
+            if worst > 1e3 * tol:
+                raise RailhuntInputError(f"no static equilibrium found (largest acceleration {worst:.3g})")
+        return x
+
+
+def python_kernel():
+    """The kernel as plain Python (``.py_func``), with its callees also as plain Python."""
+    return _PyKernel()
+
+
+class _PyKernel:
+    """Runs ``vehicle_eval`` uncompiled: swaps the kernel module's jitted helpers for their py_funcs."""
+
+    def __call__(self, *args):
+        import railhunt.vehicle.kernel as kmod
+        names = [n for n in dir(kmod) if hasattr(getattr(kmod, n), "py_func")]
+        saved = {n: getattr(kmod, n) for n in names}
+        try:
+            for n in names:
+                setattr(kmod, n, saved[n].py_func)
+            return saved["vehicle_eval"].py_func(*args)
+        finally:
+            for n, f in saved.items():
+                setattr(kmod, n, f)

@@ -1,0 +1,234 @@
+"""Contact tables as the kernel reads them: from wheel and rail profiles (rolled by
+:mod:`railhunt.contact`, cached on disk) or from an RSGEO file, for each contact formulation.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from railhunt.errors import RailhuntInputError
+from railhunt.vehicle import wheel_contact as K
+from railhunt.vehicle import wheel_contact as W
+
+
+def _cache_dir() -> Path:
+    base = os.environ.get("RAILHUNT_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME", os.path.expanduser("~/.cache")), "railhunt")
+    return Path(base)
+
+
+def profile_contact_table(wheel, rail, inclination, gauge, tape_circle_distance, wheel_radius, y_max, dy,
+                          nominal_load, shear_modulus, poisson_ratio, *, cache: bool = True):
+    """The rolled contact table of a wheel and rail profile pair (cached on disk by its inputs).
+
+    Parameters
+    ----------
+    wheel, rail : str
+        Built-in profile names or profile files.
+    inclination : float
+        Rail inclination [rad]-free ratio, e.g. 1/40 [-].
+    gauge, tape_circle_distance, wheel_radius : float
+        Track gauge, tape-circle distance, nominal rolling radius [m].
+    y_max, dy : float
+        Largest lateral displacement and grid step of the table [m].
+    nominal_load : float
+        N0 [N] at which the Hertz and Kalker coefficients are computed.
+    shear_modulus, poisson_ratio : float
+        G [Pa] and ν [-] of the wheel and rail steel.
+    """
+    from railhunt.contact.geometry import TrackGeometry
+    from railhunt.contact.table import ContactTable, contact_table
+    from railhunt.profiles import builtin_profile
+
+    key = dict(wheel=wheel, rail=rail, rail_inclination=inclination, gauge=gauge, y_max=y_max, dy=dy,
+               shear_modulus=shear_modulus, poisson_ratio=poisson_ratio, r0=wheel_radius,
+               b0=0.5 * tape_circle_distance, n0=nominal_load, version=5)
+    for prof in ("wheel", "rail"):
+        path = Path(key[prof])
+        if path.is_file():
+            key[prof + "_sha"] = hashlib.sha256(path.read_bytes()).hexdigest()
+    digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
+    cfile = _cache_dir() / f"contact_{digest}.nc"
+    if cache and cfile.is_file():
+        try:
+            return ContactTable.load_netcdf(cfile)
+        except Exception:       # a corrupt cache entry is recomputed
+            pass
+    wheel_p = builtin_profile(wheel, "wheel")
+    if rail.lower() == "uic60":
+        rail_p = builtin_profile(rail, "rail", inclination=inclination)
+        inclination = 0.0       # the built-in rail comes inclined
+    else:
+        rail_p = builtin_profile(rail, "rail")
+    d_mm = 2000.0 * wheel_radius
+    geom = TrackGeometry(gauge=1000.0 * gauge, inclination=inclination,
+                         tape_circle_distance=1000.0 * tape_circle_distance,
+                         diameter_left=d_mm, diameter_right=d_mm)
+    table = contact_table(wheel_p, rail_p, geom, y_max=1000.0 * y_max, dy=1000.0 * dy,
+                          normal_load=nominal_load, shear_modulus=shear_modulus, poisson=poisson_ratio)
+    if cache:
+        try:
+            cfile.parent.mkdir(parents=True, exist_ok=True)
+            table.save_netcdf(cfile)
+        except OSError:
+            pass
+    return table
+
+
+def kernel_table(table, symmetric: bool = True, spreading_load: float = 0.0):
+    """Contact table → (array (n, kernel.N_TABLE_COLS) in SI, y0 [m], dy [m], y_max [m]).
+
+    Columns (:mod:`kernel` ``T_*``): the wheelset's lift and roll with their node slopes (for
+    the cubic Hermite interpolation of the rigid formulation), one contact point per wheel
+    (radius, angle, lateral lever, creep coefficients), and for the elastic formulation two
+    point slots per wheel (:func:`railhunt.vehicle.contact_points.point_slots`).
+
+    Lift is taken relative to the centred wheelset. With ``symmetric`` (same profiles and
+    diameters on both sides) the table is made exactly mirror-symmetric in floating point:
+    lift(−y) = lift(y), roll(−y) = −roll(y), right(y) = left(−y), averaging the two computed
+    halves, so that a centred wagon stays exactly centred. Node derivatives of lift and roll
+    are central differences (one-sided at the ends).
+
+    ``spreading_load`` [N] > 0 replaces the rigid table's lift, roll and single points by those
+    of the wheelset pressed onto its rails by that total vertical load, both points of a wheel
+    sharing it by their Hertz approaches (:func:`~railhunt.vehicle.contact_points.elastic_equilibrium_table`):
+    a rigid table has kinks where the contact point jumps, which make the inertia of the
+    constrained motion (m·z''·ẏ²) impulsive; the loaded wheelset spreads each jump over the
+    distance in which the second point's gap closes by the Hertz approach, every column
+    together. 0 keeps the raw rigid table.
+    """
+    from railhunt.vehicle.contact_points import elastic_equilibrium_table, point_slots
+
+    y = np.asarray(table.y, dtype=float) * 1e-3
+    n = y.size
+    dy = (y[-1] - y[0]) / (n - 1)
+    if not np.allclose(np.diff(y), dy, rtol=1e-9, atol=1e-12):
+        raise RailhuntInputError("contact table grid is not uniform")
+    lift = table["lift"] * 1e-3
+    roll = np.asarray(table["roll"], dtype=float)
+    cols = {}
+    for side, sgn in (("left", 1.0), ("right", -1.0)):
+        cols[side] = [table[f"radius_{side}"] * 1e-3,
+                      np.asarray(table[f"contact_angle_{side}"], dtype=float),
+                      sgn * (table[f"contact_Y_{side}"] * 1e-3 - y),
+                      table[f"f11_{side}"], table[f"f22_{side}"], table[f"f23_{side}"], table[f"f33_{side}"]]
+    slots = {side: point_slots(table, side) for side in ("left", "right")}
+    if symmetric:
+        if n % 2 == 0 or abs(y[0] + y[-1]) > 1e-12:
+            raise RailhuntInputError("a symmetric contact table needs a grid symmetric about y = 0")
+        k = np.arange(n) - n // 2
+        y = k * dy                                       # exact mirror grid
+        lift = 0.5 * (lift + lift[::-1])
+        roll = 0.5 * (roll - roll[::-1])
+        left = [0.5 * (a + b[::-1]) for a, b in zip(cols["left"], cols["right"])]
+        right = [a[::-1].copy() for a in left]
+        cols = {"left": left, "right": right}
+        # slots: the left wheel's, mirrored (averaging could mix two zones' points)
+        slots["right"] = slots["left"][::-1].copy()
+    if spreading_load > 0.0:
+        n0 = float(table.attrs["normal_load_N"])
+        lift, roll, eq = elastic_equilibrium_table(slots["left"], slots["right"], lift, roll, spreading_load, n0)
+        if symmetric:   # the equilibrium is mirror-symmetric up to rounding: make it exact
+            lift = 0.5 * (lift + lift[::-1])
+            roll = 0.5 * (roll - roll[::-1])
+            eq["right"] = {key: v[::-1].copy() for key, v in eq["left"].items()}
+        for side in ("left", "right"):
+            e = eq[side]
+            cols[side] = [e["radius"], e["angle"], e["lever"], e["f11"], e["f22"], e["f23"], e["f33"]]
+    i0 = int(np.argmin(np.abs(y)))
+    lift = lift - lift[i0]
+    arr = np.zeros((n, K.N_TABLE_COLS))
+    arr[:, K.T_LIFT] = lift
+    arr[:, K.T_ROLL] = roll
+    arr[:, K.T_DLIFT] = np.gradient(lift, dy)
+    arr[:, K.T_DROLL] = np.gradient(roll, dy)
+    if symmetric:   # np.gradient's central differences are mirror-exact; pin the centre node
+        arr[i0, K.T_DLIFT] = 0.0
+    for s, side in enumerate(("left", "right")):
+        for j, col in enumerate(cols[side]):
+            arr[:, K.T_SIDE + s * K.T_PER_SIDE + j] = col
+        for slot in range(2):
+            c0 = K.T_ELASTIC + (2 * s + slot) * K.T_PER_POINT
+            arr[:, c0:c0 + K.T_E_DGAP] = slots[side][:, slot, :]
+            gap = slots[side][:, slot, 0]
+            # node slopes of the gap where the point exists on both neighbours (else flat: an
+            # absent point's gap is a placeholder, far from any contact)
+            dgap = np.gradient(gap, dy)
+            near = gap < 1e-2
+            ok = near & np.concatenate([[True], near[:-1]]) & np.concatenate([near[1:], [True]])
+            arr[:, c0 + K.T_E_DGAP] = np.where(ok, dgap, 0.0)
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise RailhuntInputError(f"contact table has a non-finite value at y = {y[bad[0]]:.5f} m")
+    return np.ascontiguousarray(arr), float(y[0]), float(dy), float(y[-1])
+
+
+def contact_kernel_table(spec, formulation, desc, wheel_load, cache=True):
+    """One contact of a description as a kernel table for a formulation.
+
+    Returns (ContactTable or None, array, y0 [m], dy [m], y_lim [m], nominal load [N], r0 [m]).
+    """
+    v = spec.values
+    n0 = wheel_load if v.get("nominal_load", "static") == "static" else float(v["nominal_load"])
+    if spec.kind == "rsgeo":
+        path = _resolve(desc, v["file"])
+        if formulation == "table_reference":
+            arr, y0, dy, ylim, r0 = reference_spline_table(path)
+            return None, arr, y0, dy, ylim, n0, r0
+        from railhunt.contact.rsgeo import rsgeo_table
+        kw = {k: v[k] for k in ("shear_modulus",) if k in v}
+        if "poisson_ratio" in v:
+            kw["poisson"] = v["poisson_ratio"]
+        table = rsgeo_table(path, nominal_load=n0, **kw)
+    else:
+        if formulation == "table_reference":
+            raise RailhuntInputError(f"{desc.source}: contact {spec.name!r}: the table_reference formulation "
+                                     "needs an RSGEO table (kind = 'rsgeo')")
+        table = profile_contact_table(
+            wheel=_resolve(desc, v["wheel"]), rail=_resolve(desc, v["rail"]), inclination=v["rail_inclination"],
+            gauge=v["gauge"], tape_circle_distance=v["tape_circle_distance"], wheel_radius=v["wheel_radius"],
+            y_max=v["y_max"], dy=v["dy"], nominal_load=n0, shear_modulus=v["shear_modulus"],
+            poisson_ratio=v["poisson_ratio"], cache=cache)
+    spread = v.get("rigid_spreading_load", 0.0) * 2.0 * n0 if formulation == "rigid" else 0.0
+    n0_table = float(table.attrs.get("normal_load_N", n0))
+    arr, y0, dy, ymax = kernel_table(table, symmetric=True, spreading_load=spread)
+    i0 = int(np.argmin(np.abs(np.arange(arr.shape[0]) * dy + y0)))
+    return table, arr, y0, dy, ymax - dy, n0_table, arr[i0, W.T_SIDE + W.T_RADIUS]
+
+
+def _resolve(desc, name):
+    from pathlib import Path
+    p = Path(name)
+    if not p.is_absolute() and desc.base is not None and (desc.base / p).is_file():
+        return str(desc.base / p)
+    return name
+
+
+def reference_spline_table(path):
+    """An RSGEO file as the one-wheel spline table of the table_reference formulation.
+
+    Every column is GSL's natural cubic spline in η (as DYTSI reads it: ``README.md`` beside the
+    table), stored as its polynomial on each interval. Returns (array, η0, dη, η_lim, r̄0) with
+    η_lim = |first η| (DYTSI's derailment limit) and r̄0 the rolling radius at η = 0.
+    """
+    from scipy.interpolate import CubicSpline
+
+    from railhunt.contact.rsgeo import read_rsgeo
+    data, _ = read_rsgeo(path)
+    eta = data["eta"]
+    cols = ("normal_force", "delta", "a", "b", "a_w", "r_w", "c11", "c22", "c23", "penetration")
+    arr = np.zeros((eta.size, W.R_N_COLS))
+    arr[:, 0] = eta
+    for q, name in enumerate(cols):
+        sp = CubicSpline(eta, data[name], bc_type="natural")
+        arr[:-1, 1 + 4 * q:5 + 4 * q] = sp.c.T
+        arr[-1, 1 + 4 * q:5 + 4 * q] = sp.c[:, -1]        # last knot: the last interval's polynomial
+    dy = (eta[-1] - eta[0]) / (eta.size - 1)
+    r0 = float(CubicSpline(eta, data["r_w"], bc_type="natural")(0.0))
+    return arr, float(eta[0]), float(dy), float(abs(eta[0])), r0
+
+
