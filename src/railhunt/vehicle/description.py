@@ -59,6 +59,8 @@ _CONTACT_KEYS = {
                  "wheel_radius", "y_max", "dy", "shear_modulus", "poisson_ratio", "nominal_load",
                  "rigid_spreading_load", "source"},
     "rsgeo": {"name", "kind", "file", "shear_modulus", "poisson_ratio", "nominal_load", "source"},
+    "conical": {"name", "kind", "conicity", "wheel_radius", "half_gauge", "f11", "f22", "f23", "f33", "y_max", "dy",
+                "nominal_load", "source"},
 }
 _VEHICLE_KEYS = {"name", "description", "source", "parameters", "gravity", "link_moments", "normal_iterations"}
 _TOP_KEYS = {"vehicle", "parameters", "contact", "body", "wheelset", "element"}
@@ -399,8 +401,11 @@ def build_description(data: dict, source: str, base: Path | None = None,
         if spec.formulation not in FORMULATIONS:
             raise RailhuntInputError(f"{where}: formulation must be one of {', '.join(FORMULATIONS)}")
         for key in ("friction_coefficient", "normal_damping", "shear_modulus"):
-            if key in item:
-                setattr(spec, key, ev.finite(item[key], key))
+            if key in item:      # an infinite friction coefficient is linear creep
+                value = ev.number(item[key], key) if key == "friction_coefficient" else ev.finite(item[key], key)
+                if value < 0.0:
+                    raise RailhuntInputError(f"{where}: {key} must not be negative")
+                setattr(spec, key, value)
         for key, choices in (("gyroscopic", ("axisymmetric", "body_euler")),
                              ("roll_moment_lever", ("full", "lateral_only"))):
             if key in item:

@@ -174,6 +174,12 @@ def contact_kernel_table(spec, formulation, desc, wheel_load, cache=True):
     """
     v = spec.values
     n0 = wheel_load if v.get("nominal_load", "static") == "static" else float(v["nominal_load"])
+    if spec.kind == "conical":
+        if formulation != "rigid":
+            raise RailhuntInputError(f"{desc.source}: contact {spec.name!r}: a conical contact is rigid")
+        arr, y0, dy, ylim = conical_table(v["conicity"], v["wheel_radius"], v["half_gauge"], v["f11"], v["f22"],
+                                          v.get("f23", 0.0), v.get("f33", 0.0), v["y_max"], v["dy"])
+        return None, arr, y0, dy, ylim, n0, v["wheel_radius"]
     if spec.kind == "rsgeo":
         path = _resolve(desc, v["file"])
         if formulation == "table_reference":
@@ -232,3 +238,42 @@ def reference_spline_table(path):
     return arr, float(eta[0]), float(dy), float(abs(eta[0])), r0
 
 
+
+
+def conical_table(conicity, wheel_radius, half_gauge, f11, f22, f23, f33, y_max, dy):
+    """The textbook coned wheelset as a rigid contact table (Wickens 1965; Klingel 1883).
+
+    Rolling radii r0 ± λ y on the left and right wheel, the contact points on the tape circles
+    (±b0), a vertical normal, no lift and no roll: the creepages are Kalker's first-order ones
+    with no gravitational stiffness, the model of Wickens' closed form. Creep coefficients are
+    constant (linear creep when the wheelset's friction coefficient is infinite).
+
+    Parameters
+    ----------
+    conicity : float
+        λ [-].
+    wheel_radius, half_gauge : float
+        r0 and b0 [m].
+    f11, f22, f23, f33 : float
+        Kalker's coefficients of one wheel [N], [N], [N m], [N m²] at the nominal load.
+    y_max, dy : float
+        Half range and step of the table [m].
+
+    Returns
+    -------
+    (array, y0 [m], dy [m], y_lim [m])
+    """
+    n = 2 * int(round(y_max / dy)) + 1
+    y = (np.arange(n) - n // 2) * dy
+    arr = np.zeros((n, K.N_TABLE_COLS))
+    for s, sgn in enumerate((1.0, -1.0)):
+        b = K.T_SIDE + s * K.T_PER_SIDE
+        arr[:, b + K.T_RADIUS] = wheel_radius + sgn * conicity * y
+        arr[:, b + K.T_LEVER] = half_gauge
+        arr[:, b + K.T_F11] = f11
+        arr[:, b + K.T_F22] = f22
+        arr[:, b + K.T_F23] = f23
+        arr[:, b + K.T_F33] = f33
+        for slot in range(2):                # no elastic points: every gap far open
+            arr[:, K.T_ELASTIC + (2 * s + slot) * K.T_PER_POINT + K.T_E_GAP] = 1.0
+    return arr, float(y[0]), float(dy), float(y[-1] - dy)
