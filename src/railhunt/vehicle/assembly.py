@@ -62,6 +62,8 @@ class Assembly:
     jr: np.ndarray
     ji: np.ndarray
     qpairs: np.ndarray
+    tsp: np.ndarray                    # sparse T: (body, component, coordinate) of each entry
+    tsv: np.ndarray                    # ... and its value
     states: list                       # (name, unit, description)
     kinds: np.ndarray                  # 0 coordinate, 1 rate, 2 first-order state
     aux_names: list                    # (name, unit)
@@ -382,6 +384,10 @@ def assemble(desc: VehicleDescription, *, creep: bool = True, friction: bool = T
             vals = (body.mass * desc.gravity * (body.position[2] - pr["support_height"]),)
         re[k, G.RE_P:G.RE_P + len(vals)] = vals
         element_names.append(e.name)
+        prev = desc.elements[k - 1] if k > 0 else None
+        same = (prev is not None and prev.kind not in ("centre_pivot", "pendulum") and e.kind not in ("centre_pivot", "pendulum")
+                and prev.bodies == e.bodies and prev.points == e.points)
+        ie[k, G.IE_SAME] = 1 if same else 0
     aux_names += [("min_normal_force", "N"), ("speed", "m/s")]
 
     g = np.zeros(G.N_GLOBAL)
@@ -394,7 +400,10 @@ def assemble(desc: VehicleDescription, *, creep: bool = True, friction: bool = T
     g[G.G_NK] = len(friction_idx)
     g[G.G_AUX_MIN] = len(aux_names) - 2
     g[G.G_AUX_SPEED] = len(aux_names) - 1
-    return Assembly(description=desc, g=g, tab=tab, tmat=np.ascontiguousarray(T), minv=minv, mass_matrix=M, bb=bb,
+    nz = np.argwhere(T != 0.0)
+    tsp = np.ascontiguousarray(nz, dtype=np.int64).reshape(-1, 3)
+    tsv = np.ascontiguousarray(T[tuple(nz.T)], dtype=float) if nz.size else np.zeros(0)
+    return Assembly(description=desc, g=g, tab=tab, tmat=np.ascontiguousarray(T), tsp=tsp, tsv=tsv, minv=minv, mass_matrix=M, bb=bb,
                     blk=blk, iw=iw, rw=rw, ie=ie, re=re, jr=jr, ji=ji, qpairs=qpairs, states=states,
                     kinds=np.array(kinds), aux_names=aux_names, tables={k: tables[k][0] for k in keys},
                     element_names=element_names, joint_names=joint_names)

@@ -20,7 +20,7 @@ cached. The equations are those of ``docs/equations.md`` (§W wheel–rail, §P 
 Arrays (``I*`` integer, ``R*`` real column indices, defined below):
 
 ``g`` global reals; ``iw``/``rw`` per wheelset; ``tab`` (n_tables, rows, cols) contact tables;
-``tmat`` (n_block_bodies, 6, n_block) and ``bb`` (n_block_bodies, 4) masses; ``blk`` (n_block, 2)
+``tsp``/``tsv`` the maps T (n_block_bodies, 6, n_block) as a sparse list, ``bb`` (n_block_bodies, 4) masses; ``blk`` (n_block, 2)
 state indices of the block coordinates and their rates; ``minv`` the block's inverse mass matrix;
 ``ie``/``re`` per element; ``jr`` (n_joints, 6) and ``ji`` (n_joints, 2) joint-load maps;
 ``qpairs`` (n, 2) every (coordinate, rate) state pair.
@@ -71,7 +71,8 @@ GYRO_BODY_EULER = 1
 
 # --- per element: ie[e, ...], re[e, ...] ------------------------------------------------------------
 IE_KIND, IE_A, IE_B, IE_DIR, IE_STATE, IE_REF, IE_AUX_D, IE_AUX_F, IE_JOINT = range(9)
-N_IE = 9
+IE_SAME = 9              # 1: same bodies and points as the element before (their motion is reused)
+N_IE = 10
 RE_PA = 0                # 3 values: point on body a from its centre of mass [m]
 RE_PB = 3                # 3 values: point on body b
 RE_P = 6                 # parameters of the element law
@@ -193,9 +194,33 @@ def _add_force(work, fo, body, fx, fy, fz, rx, ry, rz, uo, body_axes):
     work[o + 5] += rx * gy - ry * gx
 
 
+@numba.njit(cache=True, inline="always")
+def _relative_motion(work, uo, vo, a, bo, pax, pay, paz, pbx, pby, pbz):
+    """Displacement and velocity of the point on body ``bo`` relative to the point on body ``a``
+    (u + θ × r of each; ``bo`` = −1 is the track)."""
+    u = uo + 6 * a
+    v = vo + 6 * a
+    qax = work[u] + (work[u + 4] * paz - work[u + 5] * pay)
+    qay = work[u + 1] + (work[u + 5] * pax - work[u + 3] * paz)
+    qaz = work[u + 2] + (work[u + 3] * pay - work[u + 4] * pax)
+    wax = work[v] + (work[v + 4] * paz - work[v + 5] * pay)
+    way = work[v + 1] + (work[v + 5] * pax - work[v + 3] * paz)
+    waz = work[v + 2] + (work[v + 3] * pay - work[v + 4] * pax)
+    if bo < 0:
+        return -qax, -qay, -qaz, -wax, -way, -waz
+    u = uo + 6 * bo
+    v = vo + 6 * bo
+    return (work[u] + (work[u + 4] * pbz - work[u + 5] * pby) - qax,
+            work[u + 1] + (work[u + 5] * pbx - work[u + 3] * pbz) - qay,
+            work[u + 2] + (work[u + 3] * pby - work[u + 4] * pbx) - qaz,
+            work[v] + (work[v + 4] * pbz - work[v + 5] * pby) - wax,
+            work[v + 1] + (work[v + 5] * pbx - work[v + 3] * pbz) - way,
+            work[v + 2] + (work[v + 3] * pby - work[v + 4] * pbx) - waz)
+
+
 @numba.njit(cache=True)
-def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tmat, aux, work, ref, iw, rw, bb, blk, ie, re, jr, ji,
-                 qpairs):
+def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tsv, aux, work, ref, iw, rw, bb, blk, ie, re, jr, ji,
+                 qpairs, tsp):
     """Evaluate dx/dt of an assembled vehicle and its auxiliary outputs.
 
     Parameters
@@ -204,8 +229,11 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tmat, aux, work, ref, iw,
         Time [s].
     x, dxdt : ndarray (n_state,)
         State (names and units from the assembly) and, output, its time derivative.
-    g, tab, minv, tmat, iw, rw, bb, blk, ie, re, jr, ji, qpairs : ndarray
+    g, tab, minv, iw, rw, bb, blk, ie, re, jr, ji, qpairs : ndarray
         The assembled vehicle (module docstring), SI units.
+    tsp, tsv : ndarray
+        The block maps T_b as a sparse list: entry k is T[tsp[k, 0], tsp[k, 1], tsp[k, 2]] = tsv[k]
+        (body, displacement component, block coordinate).
     sp_t, sp_v : ndarray
         Speed profile knots [s], [m/s].
     aux : ndarray
@@ -277,22 +305,17 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tmat, aux, work, ref, iw,
             work[u + 3] = x[iw[i, IW_ROLL]]
             work[v + 2] = x[iw[i, IW_ZD]]
             work[v + 3] = x[iw[i, IW_ROLLD]]
+    for k in range(tsp.shape[0]):
+        b = tsp[k, 0]
+        c = tsp[k, 2]
+        r = 6 * (n_ws + b) + tsp[k, 1]
+        work[uo + r] += tsv[k] * x[blk[c, 0]]
+        work[vo + r] += tsv[k] * x[blk[c, 1]]
     for b in range(n_bb):
-        u = uo + 6 * (n_ws + b)
-        v = vo + 6 * (n_ws + b)
-        for r in range(6):
-            acc = 0.0
-            accd = 0.0
-            for c in range(n_blk):
-                tv = tmat[b, r, c]
-                if tv != 0.0:
-                    acc += tv * x[blk[c, 0]]
-                    accd += tv * x[blk[c, 1]]
-            work[u + r] = acc
-            work[v + r] = accd
         work[fo + 6 * (n_ws + b) + 2] = -bb[b, 0] * grav
 
     # --- connection elements (eqs. §P, §B2, §B3) ---------------------------------------------------
+    dd0 = dd1 = dd2 = dv0 = dv1 = dv2 = 0.0
     for e in range(ie.shape[0]):
         kind = ie[e, IE_KIND]
         a = ie[e, IE_A]
@@ -307,12 +330,6 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tmat, aux, work, ref, iw,
         pbx = re[e, RE_PB]
         pby = re[e, RE_PB + 1]
         pbz = re[e, RE_PB + 2]
-        dd0 = 0.0
-        dd1 = 0.0
-        dd2 = 0.0
-        dv0 = 0.0
-        dv1 = 0.0
-        dv2 = 0.0
         if kind == PIVOT_FRICTION:     # relative rotation b − a about one axis
             ax = ie[e, IE_DIR]
             rel = 0.0
@@ -336,30 +353,8 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tmat, aux, work, ref, iw,
                 if bo >= 0:
                     work[fo + 6 * bo + 3 + ax] -= kk
             continue
-        # a point's displacement: u + θ × r
-        u = uo + 6 * a
-        v = vo + 6 * a
-        qax = work[u] + (work[u + 4] * paz - work[u + 5] * pay)
-        qay = work[u + 1] + (work[u + 5] * pax - work[u + 3] * paz)
-        qaz = work[u + 2] + (work[u + 3] * pay - work[u + 4] * pax)
-        wax = work[v] + (work[v + 4] * paz - work[v + 5] * pay)
-        way = work[v + 1] + (work[v + 5] * pax - work[v + 3] * paz)
-        waz = work[v + 2] + (work[v + 3] * pay - work[v + 4] * pax)
-        if bo >= 0:
-            u = uo + 6 * bo
-            v = vo + 6 * bo
-            dd0 = work[u] + (work[u + 4] * pbz - work[u + 5] * pby)
-            dd1 = work[u + 1] + (work[u + 5] * pbx - work[u + 3] * pbz)
-            dd2 = work[u + 2] + (work[u + 3] * pby - work[u + 4] * pbx)
-            dv0 = work[v] + (work[v + 4] * pbz - work[v + 5] * pby)
-            dv1 = work[v + 1] + (work[v + 5] * pbx - work[v + 3] * pbz)
-            dv2 = work[v + 2] + (work[v + 3] * pby - work[v + 4] * pbx)
-        dd0 -= qax
-        dd1 -= qay
-        dd2 -= qaz
-        dv0 -= wax
-        dv1 -= way
-        dv2 -= waz
+        if ie[e, IE_SAME] == 0:
+            dd0, dd1, dd2, dv0, dv1, dv2 = _relative_motion(work, uo, vo, a, bo, pax, pay, paz, pbx, pby, pbz)
         f0 = 0.0
         f1 = 0.0
         f2 = 0.0
@@ -562,14 +557,9 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tmat, aux, work, ref, iw,
 
     # --- accelerations of the block (eqs. §B4) -------------------------------------------------------
     for c in range(n_blk):
-        acc = 0.0
-        for b in range(n_bb):
-            f = fo + 6 * (n_ws + b)
-            for r in range(6):
-                tv = tmat[b, r, c]
-                if tv != 0.0:
-                    acc += tv * work[f + r]
-        work[qo + c] = acc
+        work[qo + c] = 0.0
+    for k in range(tsp.shape[0]):
+        work[qo + tsp[k, 2]] += tsv[k] * work[fo + 6 * (n_ws + tsp[k, 0]) + tsp[k, 1]]
     for r in range(n_blk):
         acc = 0.0
         for c in range(n_blk):
@@ -577,19 +567,21 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tmat, aux, work, ref, iw,
         work[qo + n_blk + r] = acc
         dxdt[blk[r, 1]] = acc
     # joint loads from the follower's own equations: λ = R (M a − F) (eqs. §B5)
+    ao = qo + 3 * n_blk + 8        # accelerations of the followers' six displacements
     for j in range(ji.shape[0]):
         b = ji[j, 0]
+        for r in range(6):
+            work[ao + r] = 0.0
+        for k in range(tsp.shape[0]):
+            if tsp[k, 0] == b:
+                work[ao + tsp[k, 1]] += tsv[k] * work[qo + n_blk + tsp[k, 2]]
+        work[ao] += Vdot                # the moving frame's acceleration
         f = fo + 6 * (n_ws + b)
         load = 0.0
         for r in range(6):
             if jr[j, r] != 0.0:
-                acc = 0.0
-                for c in range(n_blk):
-                    acc += tmat[b, r, c] * work[qo + n_blk + c]
-                if r == 0:
-                    acc += Vdot
                 m = bb[b, 0] if r < 3 else bb[b, r - 2]
-                load += jr[j, r] * (m * acc - work[f + r])
+                load += jr[j, r] * (m * work[ao + r] - work[f + r])
         aux[ji[j, 1]] = load
         if mode == FRICTION_FINISH or mode == FRICTION_START:
             ref[4, j] = load
@@ -622,7 +614,7 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tmat, aux, work, ref, iw,
 def vehicle_rhs(t, x, dxdt, args):
     """Right-hand side in the solver contract ``rhs(t, x, dxdt, args)`` (railhunt.solver)."""
     vehicle_eval(t, x, dxdt, args[0], args[1], args[2], args[3], args[4], args[5], args[6], args[7], args[8],
-                 args[9], args[10], args[11], args[12], args[13], args[14], args[15], args[16], args[17])
+                 args[9], args[10], args[11], args[12], args[13], args[14], args[15], args[16], args[17], args[18])
 
 
 @numba.njit(cache=True)

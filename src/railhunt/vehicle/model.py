@@ -116,8 +116,8 @@ class VehicleModel:
         """The kernel's ``args`` tuple for a speed profile (knots [s], [m/s])."""
         a = self.assembly
         return (self.p, a.tab, np.ascontiguousarray(speed_t, dtype=float), np.ascontiguousarray(speed_v, dtype=float),
-                a.minv, a.tmat, self.aux, self.work, self.ref, a.iw, a.rw, a.bb, a.blk, a.ie, a.re, a.jr, a.ji,
-                a.qpairs)
+                a.minv, a.tsv, self.aux, self.work, self.ref, a.iw, a.rw, a.bb, a.blk, a.ie, a.re, a.jr, a.ji,
+                a.qpairs, a.tsp)
 
     def rhs(self, t, x, speed=25.0, compiled=True):
         """dx/dt at one state for a constant speed [m/s] (compiled kernel or plain Python)."""

@@ -1,0 +1,122 @@
+"""Vehicle descriptions and the reference vehicles, tested on the assembled vehicle itself.
+
+* Wickens' wheelset (railhunt/data/vehicles/wickens_wheelset.toml): the linear critical speed
+  from the eigenvalues of the assembled right-hand side against Wickens' closed form, and the
+  kinematic frequency against Klingel's (closed forms in tests/test_analysis_linear.py).
+* Descriptions: one-line errors for the mistakes a user makes.
+* The Cooperrider car: facts stated in tests/data/cooperrider/MODEL.md.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from railhunt.dynamics.linear import eigen_analysis, jacobian, linear_critical_speed
+from railhunt.dynamics.spectrum import klingel_frequency
+from railhunt.errors import RailhuntInputError
+from railhunt.vehicle import kernel as K
+from railhunt.vehicle.description import build_description, builtin_vehicles, description_path, read_description_toml
+from railhunt.vehicle.model import VehicleModel
+
+
+def _closed_form(m, i, r0, b0, lam, f11, f22, ky, kpsi):
+    """Wickens' critical speed with finite creep (derivation in tests/test_analysis_linear.py)."""
+    a, c = 2 * f22, 2 * f11 * b0 ** 2
+    P, Q = m * c + i * a, a * kpsi + c * ky
+    k = r0 * b0 / lam
+    return math.sqrt(k * P * Q / (P ** 2 - k * (m * kpsi - i * ky) ** 2)), math.sqrt(Q / P)
+
+
+def test_builtin_vehicles_are_listed():
+    assert {"y25_empty", "cooperrider", "wickens_wheelset"} <= set(builtin_vehicles())
+
+
+def test_wickens_critical_speed_on_the_assembly():
+    model = VehicleModel("wickens_wheelset", friction=False)
+    x0 = model.static_equilibrium()
+    names = [s[0] for s in model.state_table()]
+    res = linear_critical_speed(lambda v: jacobian(K.vehicle_rhs, x0, model.args([0.0], [v])), 5.0, 150.0,
+                                state_names=names, xtol=1e-6, min_frequency_hz=0.1)
+    p = model.description.parameters
+    v_exact, w_exact = _closed_form(p["mass"], p["inertia_yaw"], p["radius"], p["half_gauge"], p["conicity"],
+                                    p["f11"], p["f22"], p["k_lateral"], 2 * p["k_longitudinal"] * p["spring_spacing"] ** 2)
+    assert res.status == "ok", res.message
+    assert res.critical_speed == pytest.approx(v_exact, rel=0.01)       # measured 1e-6
+    assert res.frequency_hz == pytest.approx(w_exact / (2 * math.pi), rel=0.01)
+    assert res.dominant_state.startswith("wheelset1_")
+
+
+def test_kinematic_frequency_is_klingels_on_the_assembly():
+    """No springs, creep 100× the default (inertia lowers the frequency by ~1/f², 0.5 % at 1e7 N)."""
+    model = VehicleModel("wickens_wheelset", friction=False,
+                         parameters={"k_lateral": 0.0, "k_longitudinal": 0.0, "f11": 1e9, "f22": 1e9})
+    p = model.description.parameters
+    v = 30.0
+    ea = eigen_analysis(jacobian(K.vehicle_rhs, model.static_equilibrium(), model.args([0.0], [v])),
+                        [s[0] for s in model.state_table()])
+    f = ea.frequency_hz[ea.eigenvalues.imag > 1e-3]
+    fk = klingel_frequency(v, p["conicity"], p["radius"], p["half_gauge"])
+    assert np.min(np.abs(f - fk)) / fk < 0.01
+
+
+# --- descriptions: one-line errors ------------------------------------------------------------
+def _wickens_data():
+    return read_description_toml(description_path("wickens_wheelset"))
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda d: d["wheelset"][0].update(colour="red"), "unknown key 'colour'"),
+    (lambda d: d["element"][0].update(bodies=["wheelset1", "frame9"]), "body 'frame9', which does not exist"),
+    (lambda d: d["wheelset"][0].update(mass=-3.0), "mass must be positive"),
+    (lambda d: d["parameters"]["k_lateral"].update(value=float("nan")), "must be finite"),
+    (lambda d: d["element"][0].update(stiffness="k_lateral * 2 + nonsense"), "unknown parameter 'nonsense'"),
+    (lambda d: d["element"][0].pop("stiffness"), "needs 'stiffness'"),
+    (lambda d: d["wheelset"][0].update(contact="cone"), "contact 'cone' is not a [[contact]]"),
+    (lambda d: d.pop("wheelset"), "needs at least one [[wheelset]]"),
+    (lambda d: d["parameters"].update(unused={"value": 1.0, "unit": "m", "source": "x"}), "'unused' is not used"),
+    (lambda d: d["parameters"].update(k_lateral={"value": 1.0, "unit": "N/m"}), "needs its source"),
+])
+def test_description_errors_are_one_line(edit, message):
+    data = _wickens_data()
+    edit(data)
+    with pytest.raises(RailhuntInputError) as err:
+        build_description(data, "mine.toml")
+    assert message in str(err.value)
+    assert "\n" not in str(err.value) and str(err.value).startswith("mine.toml")
+
+
+def test_cooperrider_has_66_states_named_as_model_md():
+    m = VehicleModel("cooperrider")
+    names = [s[0] for s in m.state_table()]
+    assert len(names) == 66
+    for body in ("carbody", "frame1", "frame2"):
+        for c in ("y", "z", "roll", "pitch", "yaw"):
+            assert f"{body}_{c}" in names and f"{body}_{c}_rate" in names
+    for i in range(1, 5):
+        for c in ("y", "z", "roll", "yaw"):
+            assert f"wheelset{i}_{c}" in names and f"wheelset{i}_{c}_rate" in names
+        assert f"wheelset{i}_spin_rate" in names
+
+
+def test_cooperrider_at_rest_as_model_md_says():
+    """All-zero state (MODEL.md §2, §8.11): car and frames in equilibrium (the preloads carry
+    them); each wheelset pushed up by 104 N of normal force and about 2 × 22 N of spin creep."""
+    m = VehicleModel("cooperrider")
+    d = m.rhs(0.0, m.zero_state(), 40.0)
+    kinds = m.state_kinds()
+    names = [s[0] for s in m.state_table()]
+    for k, n in enumerate(names):
+        if kinds[k] == 1 and not n.startswith("wheelset"):
+            assert abs(d[k]) < 1e-9, n
+    for i in range(1, 5):
+        excess = d[m.index(f"wheelset{i}_z_rate")] * 1022.0
+        assert 104.0 + 30.0 < excess < 104.0 + 60.0
+        assert abs(d[m.index(f"wheelset{i}_y_rate")]) < 1e-9
+
+
+def test_cooperrider_mirror_symmetry_exact():
+    m = VehicleModel("cooperrider")
+    x = m.static_equilibrium(speed=60.0)
+    d = m.rhs(0.0, x, 60.0)
+    lateral = [k for k, (n, _, _) in enumerate(m.state_table()) if n.endswith(("_y_rate", "_roll_rate", "_yaw_rate"))]
+    assert np.all(d[lateral] == 0.0)
