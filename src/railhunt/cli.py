@@ -22,6 +22,7 @@ import click
 import numpy as np
 import typer
 
+from railhunt import cli_vehicle
 from railhunt.errors import RailhuntInputError
 from railhunt.report.build import REPORT_MINUTES, SECTIONS as REPORT_SECTIONS
 
@@ -395,6 +396,9 @@ _CONTACT_HELP = ("Wheel-rail contact formulation: elastic (Hertz at up to two po
                  "rigid (the seed's constraint formulation); the same as --set contact.formulation=...")
 
 
+_VEHICLE_HELP = cli_vehicle.VEHICLE_HELP
+
+
 def _parameters(params: Optional[Path], settings: Optional[list[str]], contact: Optional[str] = None):
     """The wagon's parameters: the defaults, a parameter file over them, then ``--set``, ``--contact``."""
     from railhunt.vehicle.parameters import apply_settings, load_parameters
@@ -512,6 +516,7 @@ def simulate_command(
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
     resume: bool = typer.Option(False, "--resume", help="Continue the run that a Ctrl-C interrupted, from its checkpoint in --out."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figures."),
+    vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
 ):
     """Time-domain run of the wagon: result.nc, result.csv, summary.json and figures in --out.
 
@@ -521,6 +526,12 @@ def simulate_command(
     """
     from railhunt.studies.simulate import simulate
 
+    if not cli_vehicle.is_default(vehicle):
+        if rtol is not None or method not in (None, "rk4") or kclear is not None or resume:
+            raise RailhuntInputError("with --vehicle, simulate runs fixed-step rk4 (--dt); --rtol, --method, "
+                                     "--kclear and --resume belong to the Y25's runs")
+        return cli_vehicle.simulate(vehicle, _out_dir(out), _positive("--speed", speed, "m/s"),
+                                    _positive("--duration", duration, "s"), perturb_y, dt, settings, no_plots)
     if dt is not None and rtol is not None:
         raise RailhuntInputError("give either --dt (fixed step) or --rtol (adaptive), not both")
     if method is None:
@@ -631,6 +642,7 @@ def sweep_command(
     params: Optional[Path] = typer.Option(None, "--params", help=_PARAMS_HELP),
     settings: Optional[list[str]] = typer.Option(None, "--set", help=_SET_HELP),
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
+    vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
 ):
     """Limit cycles versus speed (seed Fig. 11): perturbed runs, amplitude of every body per speed.
 
@@ -643,6 +655,10 @@ def sweep_command(
 
     v = np.asarray(positive_values("--speeds", _parse_speeds(speeds), "m/s"))
     _positive("--duration", duration, "s")
+    if not cli_vehicle.is_default(vehicle):
+        if params is not None or contact is not None:
+            cli_vehicle.load_model(vehicle, settings, params, contact)       # says which option is wrong
+        return cli_vehicle.sweep(vehicle, _out_dir(out), v, duration, perturb_y, settings)
     p = _parameters(params, settings, contact)
     y0 = _perturbation(perturb_y, p)
     out = _out_dir(out)
@@ -684,10 +700,16 @@ def critical_speed_command(
     connect_timeout: float = typer.Option(5.0, "--connect-timeout", help=_TIMEOUT_HELP),
     settings: Optional[list[str]] = typer.Option(None, "--set", help=_SET_HELP),
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
+    vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
 ):
     """Linear and nonlinear critical speeds, the second saddle node and the hunting frequency."""
     import contextlib
     import json
+
+    if not cli_vehicle.is_default(vehicle):
+        if params is not None or contact is not None:
+            cli_vehicle.load_model(vehicle, settings, params, contact)
+        return cli_vehicle.critical_speed(vehicle, _out_dir(out), settings, json_out, quick)
 
     from railhunt.studies.hunting import critical_speeds
     from railhunt.studies.simulate import write_text_atomic
@@ -740,9 +762,18 @@ def report_command(
     connect_timeout: float = typer.Option(5.0, "--connect-timeout", help=_TIMEOUT_HELP),
     settings: Optional[list[str]] = typer.Option(None, "--set", help=_SET_HELP),
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
+    vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
 ):
-    """Every analysis of the seed's §4 and a table of this model's numbers beside the seed's."""
+    """Every analysis of the seed's §4 and a table of this model's numbers beside the seed's (the Y25);
+    for another --vehicle: linear and nonlinear critical speeds and its limit cycles."""
     import contextlib
+
+    if not cli_vehicle.is_default(vehicle):
+        if params is not None or contact is not None or sections is not None:
+            if sections is not None:
+                raise RailhuntInputError("--sections selects the Y25 report's sections")
+            cli_vehicle.load_model(vehicle, settings, params, contact)
+        return cli_vehicle.report(vehicle, _out_dir(out), settings, quick)
 
     from rich.console import Console
 

@@ -62,7 +62,8 @@ _CONTACT_KEYS = {
     "conical": {"name", "kind", "conicity", "wheel_radius", "half_gauge", "f11", "f22", "f23", "f33", "y_max", "dy",
                 "nominal_load", "source"},
 }
-_VEHICLE_KEYS = {"name", "description", "source", "parameters", "gravity", "link_moments", "normal_iterations"}
+_VEHICLE_KEYS = {"name", "description", "source", "parameters", "gravity", "link_moments", "normal_iterations",
+                 "report_speeds"}
 _TOP_KEYS = {"vehicle", "parameters", "contact", "body", "wheelset", "element"}
 FORMULATIONS = ("rigid", "elastic", "table_reference")
 
@@ -128,6 +129,7 @@ class VehicleDescription:
     units: dict = field(default_factory=dict)        # dotted parameter → unit
     sources: dict = field(default_factory=dict)      # dotted parameter → source
     base: Path = None                                 # folder for relative file names
+    report_speeds: tuple = ()                         # speeds of the report's limit-cycle table [m/s]
     used: set = field(default_factory=set)
 
     def body(self, name):
@@ -362,6 +364,12 @@ def build_description(data: dict, source: str, base: Path | None = None,
         gravity=ev.finite(veh.get("gravity", 9.81), "vehicle.gravity"),
         link_moments=veh.get("link_moments", "track"),
         normal_iterations=int(veh.get("normal_iterations", 2)), units=units, sources=sources, base=base)
+    rs = veh.get("report_speeds", [])
+    if not isinstance(rs, list):
+        raise RailhuntInputError(f"{source}: [vehicle] report_speeds must be a list of speeds [m/s]")
+    desc.report_speeds = tuple(ev.finite(v, f"report_speeds[{k}]") for k, v in enumerate(rs))
+    if any(v <= 0 for v in desc.report_speeds):
+        raise RailhuntInputError(f"{source}: [vehicle] report_speeds must be positive")
     if desc.link_moments not in ("track", "body_axes"):
         raise RailhuntInputError(f"{source}: [vehicle] link_moments must be 'track' or 'body_axes'")
     for where, item in _expand_each(data.get("contact", []), f"{source}: [[contact]]"):

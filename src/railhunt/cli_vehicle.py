@@ -1,0 +1,159 @@
+"""The commands of ``railhunt`` on a vehicle given by ``--vehicle`` (any description other than
+the built-in Y25, whose commands run the seed's programme in :mod:`railhunt.cli`)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from railhunt.errors import RailhuntInputError
+
+DEFAULT_VEHICLE = "y25_empty"
+VEHICLE_HELP = ("Vehicle: a built-in name (y25_empty, cooperrider, wickens_wheelset) or a description file "
+                "(TOML, docs/vehicles.md). Default: the empty Y25 wagon.")
+
+
+def is_default(vehicle) -> bool:
+    return vehicle is None or str(vehicle) == DEFAULT_VEHICLE
+
+
+def _settings(settings) -> dict:
+    """``--set a.b=value`` → nested {a: {b: value}} (values as numbers where they are)."""
+    out = {}
+    for item in settings or []:
+        if "=" not in item:
+            raise RailhuntInputError(f"--set expects key=value, got {item!r}")
+        key, value = item.split("=", 1)
+        try:
+            val = float(value)
+        except ValueError:
+            val = value.strip()
+        node = out
+        parts = key.strip().split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = val
+    return out
+
+
+def load_model(vehicle, settings=None, params=None, contact=None):
+    """The assembled vehicle of ``--vehicle`` with ``--set`` applied (``--params`` and ``--contact``
+    belong to the Y25's parameter schema)."""
+    from railhunt.vehicle.description import description_path, load_description
+    from railhunt.vehicle.model import VehicleModel
+
+    if params is not None:
+        raise RailhuntInputError("--params is the Y25's parameter file; with --vehicle change values by --set "
+                                 "or in the description")
+    if contact is not None:
+        raise RailhuntInputError("--contact applies to the Y25; a description names each wheelset's formulation")
+    path = description_path(vehicle)
+    return VehicleModel(load_description(path, parameters=_settings(settings) or None))
+
+
+def simulate(vehicle, out: Path, speed, duration, perturb_y_mm, dt, settings, no_plots):
+    from railhunt.fileio import write_csv_atomic, write_netcdf_atomic, write_text_atomic
+    from railhunt.plots.vehicle import save_figure
+    from railhunt.studies import vehicle_hunting as H
+
+    model = load_model(vehicle, settings)
+    lim = min(model.derailment_limit(i) for i in range(model.n_wheelsets))
+    if not (np.isfinite(perturb_y_mm) and abs(perturb_y_mm) * 1e-3 < lim):
+        raise RailhuntInputError(f"--perturb-y must be smaller than {1e3 * lim:g} mm (the contact table), got {perturb_y_mm:g}")
+    pert = {f"{w.name}_y": 1e-3 * perturb_y_mm for w in model.description.wheelsets}
+    r = H.run(model, speed, duration, perturbation=pert, dt=dt or H.DEFAULT_DT)
+    ds = r.to_xarray()
+    write_netcdf_atomic(ds, out / "result.nc")
+    write_csv_atomic(ds, out / "result.csv")
+    names = H.leading_bodies(model)
+    ok = r.status == "ok"
+    summary = {"vehicle": model.name, "speed_m_s": speed, "status": r.status, "message": r.message,
+               "amplitude_last2s_m": {n: r.amplitude(n) for n in names},
+               "simulated_s": float(r.t[-1]), "wall_s": r.wall_s, "realtime_factor": r.real_time_factor, "dt_s": r.dt}
+    write_text_atomic(out / "summary.json", json.dumps(summary, indent=2))
+    if not no_plots:
+        save_figure(r.plot(), out / "lateral.png")
+    typer.echo(f"railhunt simulate: {model.name}, {speed:g} m/s ({3.6 * speed:.0f} km/h), {r.message or r.status}")
+    typer.echo("  amplitude max |y| over the last 2 s [mm]: " + ", ".join(f"{n} {1e3 * v:.2f}"
+                                                                       for n, v in summary["amplitude_last2s_m"].items()))
+    typer.echo(f"  {r.t[-1]:g} s simulated in {r.wall_s:.2f} s wall: real-time factor {r.real_time_factor:.0f} (rk4, dt {r.dt:g} s)")
+    typer.echo(f"  wrote {out / 'result.nc'}, result.csv, summary.json" + ("" if no_plots else ", lateral.png"))
+    if not ok:
+        import sys
+        sys.stderr.write(f"railhunt: run stopped: {r.message}; results up to the stop are in {out}\n")
+        raise SystemExit(1)
+
+
+def sweep(vehicle, out: Path, speeds, duration, perturb_y_mm, settings):
+    from railhunt.fileio import write_netcdf_atomic
+    from railhunt.plots.vehicle import save_figure
+    from railhunt.studies import vehicle_hunting as H
+
+    model = load_model(vehicle, settings)
+    pert = {f"{w.name}_y": 1e-3 * perturb_y_mm for w in model.description.wheelsets}
+    names = H.leading_bodies(model)
+    rows = []
+    amps, freqs, status = [], [], []
+    with typer.progressbar(list(speeds), label=f"sweep {len(speeds)} speeds") as bar:
+        for v in bar:
+            r = H.run(model, float(v), duration, perturbation=pert)
+            status.append(r.status)
+            amps.append([r.amplitude(n) for n in names] if r.status == "ok" else [np.nan] * len(names))
+            top = int(np.nanargmax(amps[-1])) if r.status == "ok" else 0
+            freqs.append(r.frequency(names[top]) if r.status == "ok" and amps[-1][top] > H.HUNTING_THRESHOLD else np.nan)
+    lc = H.LimitCycles(model.name, np.asarray(speeds, float), names, np.array(amps), np.array(freqs), status)
+    write_netcdf_atomic(lc.to_xarray(), out / "sweep.nc")
+    save_figure(lc.plot(), out / "limit_cycles.png")
+    typer.echo(f"railhunt sweep: {model.name}, {len(speeds)} speeds, each from the perturbed equilibrium")
+    typer.echo("  speed [m/s]  " + "  ".join(f"{n} [mm]" for n in names) + "  frequency [Hz]  status")
+    for v, a, f, s in zip(lc.speeds, lc.amplitudes, lc.frequencies, lc.status):
+        typer.echo(f"  {v:10g}  " + "  ".join(f"{1e3 * x:{len(n) + 5}.2f}" for n, x in zip(names, a))
+                   + f"  {f:14.2f}  {s}")
+    typer.echo(f"  wrote {out / 'sweep.nc'}, {out / 'limit_cycles.png'}")
+
+
+def critical_speed(vehicle, out: Path, settings, json_out, quick):
+    from railhunt.fileio import jsonable, write_text_atomic
+    from railhunt.plots.vehicle import save_figure
+    from railhunt.studies import vehicle_hunting as H
+
+    model = load_model(vehicle, settings)
+    lin = H.linear_stability(model, 10.0, 250.0, n_grid=25 if quick else 49)
+    v0 = 1.05 * lin.critical_speed if np.isfinite(lin.critical_speed) else 250.0
+    with typer.progressbar(length=100, label="nonlinear critical speed") as bar:
+        nl = H.nonlinear_critical_speed(model, v0, 10.0, step=5.0, tol=1.0 if quick else 0.25,
+                                        duration=10.0, progress=lambda v, r: bar.update(1))
+    s = {"vehicle": model.name, "linear_critical_speed_m_s": lin.critical_speed, "linear_frequency_hz": lin.frequency_hz,
+         "linear_mode": lin.dominant_state, "nonlinear_critical_speed_m_s": nl.critical_speed,
+         "nonlinear_bracket_m_s": list(nl.bracket), "nonlinear_message": nl.message, "started_at_m_s": v0}
+    write_text_atomic(out / "critical_speed.json", json.dumps(jsonable(s), indent=2))
+    save_figure(lin.plot(), out / "eigenvalues.png")
+    save_figure(nl.plot(), out / "branch_down.png")
+    if json_out:
+        typer.echo(json.dumps(jsonable({k: s[k] for k in ("linear_critical_speed_m_s", "nonlinear_critical_speed_m_s",
+                                                          "linear_frequency_hz")})))
+        return
+    typer.echo(f"railhunt critical-speed: {model.name}")
+    typer.echo(f"  linear critical speed: {lin.critical_speed:.2f} m/s ({3.6 * lin.critical_speed:.0f} km/h), "
+               f"{lin.frequency_hz:.2f} Hz, mode dominated by {lin.dominant_state}")
+    typer.echo(f"  nonlinear critical speed (coming down from the cycle at {v0:.1f} m/s): {nl.critical_speed:.2f} m/s; "
+               f"{nl.message}")
+    typer.echo(f"  wrote {out / 'critical_speed.json'}, eigenvalues.png, branch_down.png")
+
+
+def report(vehicle, out: Path, settings, quick):
+    from rich.console import Console
+
+    from railhunt.report.vehicle import vehicle_report
+
+    model = load_model(vehicle, settings)
+    console = Console(stderr=True)
+    with console.status("report", spinner="dots") as status:
+        n = vehicle_report(model, out, speeds=list(model.description.report_speeds) or None, quick=quick,
+                           progress=lambda label: status.update(f"report: {label}"))
+    typer.echo(f"railhunt report: {model.name} in {n['wall_s']:.0f} s")
+    typer.echo(f"  linear critical speed {n['linear_critical_speed_m_s']:.2f} m/s ({n['linear_frequency_hz']:.2f} Hz, "
+               f"{n['linear_mode']}); nonlinear {n['nonlinear_critical_speed_m_s']:.2f} m/s")
+    typer.echo(f"  wrote {out / 'report.html'} and {out / 'report.md'}")

@@ -1,0 +1,107 @@
+"""The report of any assembled vehicle: its description, the linear critical speed from the
+eigenvalues (frequency and mode), the nonlinear critical speed coming down from a large cycle,
+and the limit cycles at chosen speeds, each as a table and a figure (markdown → HTML)."""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from railhunt.fileio import jsonable, write_netcdf_atomic, write_text_atomic
+from railhunt.report.build import _html, _md_figure, _md_table
+
+
+def _mm(v):
+    return "–" if not np.isfinite(v) else f"{1e3 * v:.2f}"
+
+
+def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, progress=None) -> dict:
+    """Run the studies of :mod:`railhunt.studies.vehicle_hunting` on ``model`` and write
+    ``report.md``, ``report.html``, ``numbers.json``, figures and ``data/*.nc`` into ``out_dir``.
+
+    Parameters
+    ----------
+    speeds : sequence of float, optional
+        Speeds of the limit-cycle table [m/s] (default: the description's ``report_speeds``).
+    v_range : (float, float), optional
+        Speed range of the eigenvalue search [m/s] (default 10–250).
+    quick : bool
+        A coarser eigenvalue grid and bisection (1 m/s).
+    """
+    from railhunt.plots.vehicle import save_figure
+    from railhunt.studies import vehicle_hunting as H
+
+    out = Path(out_dir)
+    (out / "data").mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda s: None)
+    t0 = time.perf_counter()
+    desc = model.description
+    duration = 10.0       # shorter settling misplaces the end of the cycle (5 s: 54.1 m/s; 10, 20, 40 s: 52.1 on the Cooperrider car)
+    numbers = {"vehicle": desc.name, "source": desc.source}
+    md = [f"# railhunt report: {desc.name}", "", desc.description, "",
+          f"Description: `{desc.source}`; {model.n_state} states, {len(desc.wheelsets)} wheelsets, "
+          f"{len(desc.bodies)} other bodies, {len(desc.elements)} elements.", ""]
+
+    say("eigenvalues")
+    lo, hi = v_range or (10.0, 250.0)
+    lin = H.linear_stability(model, lo, hi, n_grid=25 if quick else 49)
+    save_figure(lin.plot(), out / "eigenvalues.png")
+    write_netcdf_atomic(lin.to_xarray(), out / "data" / "linear.nc")
+    numbers.update(linear_critical_speed_m_s=lin.critical_speed, linear_frequency_hz=lin.frequency_hz,
+                   linear_mode=lin.dominant_state)
+    md += ["## Linear critical speed", "",
+           "Eigenvalues of the assembled right-hand side at the static equilibrium at each speed "
+           "(central differences), undamped modes left out.", ""]
+    md += _md_table(["quantity", "value"], [["linear critical speed", f"{lin.critical_speed:.2f} m/s "
+                                            f"({3.6 * lin.critical_speed:.0f} km/h)" if np.isfinite(lin.critical_speed) else lin.message],
+                                           ["frequency of the critical mode", f"{lin.frequency_hz:.2f} Hz"],
+                                           ["state dominating the mode", str(lin.dominant_state)]])
+    md += _md_figure("eigenvalues.png", "Real part of the least damped eigenvalues against speed.")
+
+    say("nonlinear critical speed")
+    v_start = float(max(speeds)) if speeds else (1.05 * lin.critical_speed if np.isfinite(lin.critical_speed) else hi)
+    nl = H.nonlinear_critical_speed(model, v_start, lo, step=5.0, tol=1.0 if quick else 0.25, duration=duration,
+                                    progress=lambda v, r: say(f"nonlinear critical speed: {v:.2f} m/s"))
+    save_figure(nl.plot(), out / "branch_down.png")
+    write_netcdf_atomic(nl.to_xarray(), out / "data" / "branch_down.nc")
+    numbers.update(nonlinear_critical_speed_m_s=nl.critical_speed, nonlinear_bracket_m_s=list(nl.bracket))
+    md += ["## Nonlinear critical speed", "",
+           f"Started on a large cycle at {v_start:g} m/s (every wheelset 5 mm to the left), then 5 m/s steps "
+           f"down, each {duration:g} s run continuing from the last state; the step where the cycle dies is "
+           f"bisected. {nl.message}.", ""]
+    md += _md_table(["speed [m/s]"] + [f"{n} [mm]" for n in nl.cycles.names] + ["frequency [Hz]"],
+                    [[f"{v:g}"] + [_mm(a) for a in amps] + ["–" if not np.isfinite(f) else f"{f:.2f}"]
+                     for v, amps, f in zip(nl.cycles.speeds, nl.cycles.amplitudes, nl.cycles.frequencies)])
+    md += _md_figure("branch_down.png", "The large cycle followed down in speed: amplitude (max |y| over the "
+                                        "last 2 s) and frequency.")
+
+    if speeds:
+        say("limit cycles")
+        lc = H.limit_cycles(model, sorted(speeds, reverse=True), duration=duration,
+                            progress=lambda v, r: say(f"limit cycles: {v:g} m/s"))
+        save_figure(lc.plot(), out / "limit_cycles.png")
+        write_netcdf_atomic(lc.to_xarray(), out / "data" / "limit_cycles.nc")
+        for r in lc.runs:
+            save_figure(r.plot(lc.names), out / f"run_{r.speed:g}.png")
+        numbers["limit_cycles"] = {f"{v:g}": dict(zip(lc.names, a.tolist()), frequency_hz=f)
+                                   for v, a, f in zip(lc.speeds, lc.amplitudes, lc.frequencies)}
+        md += ["## Limit cycles", "",
+               f"From the highest speed down, each run of {duration:g} s continuing from the last: amplitude "
+               "max |y| over the last 2 s of the leading wheelset and the frame of each bogie.", ""]
+        md += _md_table(["speed [m/s]"] + [f"{n} [mm]" for n in lc.names] + ["frequency [Hz]", "status"],
+                        [[f"{v:g}"] + [_mm(a) for a in amps] + ["–" if not np.isfinite(f) else f"{f:.2f}", s]
+                         for v, amps, f, s in zip(lc.speeds, lc.amplitudes, lc.frequencies, lc.status)])
+        md += _md_figure("limit_cycles.png", "Limit cycles at the report's speeds.")
+        for r in lc.runs:
+            md += _md_figure(f"run_{r.speed:g}.png", f"Lateral motion at {r.speed:g} m/s.")
+    wall = time.perf_counter() - t0
+    numbers["wall_s"] = wall
+    md += ["", f"Built in {wall:.0f} s."]
+    text = "\n".join(md) + "\n"
+    write_text_atomic(out / "report.md", text)
+    write_text_atomic(out / "report.html", _html(text, title=f"railhunt report: {desc.name}"))
+    write_text_atomic(out / "numbers.json", json.dumps(jsonable(numbers), indent=2))
+    return numbers

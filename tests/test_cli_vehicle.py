@@ -1,0 +1,66 @@
+"""``--vehicle`` on the commands (issue 9): any description runs through simulate, sweep,
+critical-speed and report; mistakes are one-line errors."""
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from railhunt.vehicle.description import description_path
+from test_cli_wagon import cli, refused
+
+
+def test_simulate_a_described_vehicle(capsys, tmp_path):
+    code, out, err = cli(capsys, "simulate", "--vehicle", "wickens_wheelset", "--speed", "20", "--duration", "2",
+                         "--perturb-y", "2", "--out", tmp_path)
+    assert code in (0, None), err
+    ds = xr.open_dataset(tmp_path / "result.nc")
+    assert ds["wheelset1_y"].attrs["units"] == "m"
+    assert abs(float(ds["wheelset1_y"][0]) - 2e-3) < 1e-12
+    # below the critical speed (48 m/s for this wheelset) the motion decays
+    assert abs(float(ds["wheelset1_y"][-1])) < 1e-3
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["status"] == "ok" and s["realtime_factor"] > 0
+    assert (tmp_path / "lateral.png").is_file() and (tmp_path / "result.csv").is_file()
+    assert "real-time factor" in out
+
+
+def test_description_file_with_set(capsys, tmp_path):
+    mine = tmp_path / "mine.toml"
+    shutil.copy(description_path("wickens_wheelset"), mine)
+    code, out, err = cli(capsys, "critical-speed", "--vehicle", mine, "--set", "k_lateral=2e6", "--quick",
+                         "--json", "--out", tmp_path / "cs")
+    assert code in (0, None), err
+    a = json.loads(out.strip().splitlines()[-1])
+    code, out, err = cli(capsys, "critical-speed", "--vehicle", mine, "--quick", "--json", "--out", tmp_path / "cs0")
+    b = json.loads(out.strip().splitlines()[-1])
+    assert a["linear_critical_speed_m_s"] != pytest.approx(b["linear_critical_speed_m_s"], rel=1e-3)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--vehicle", "tram"], ["'tram'", "neither a file"]),
+    (["--vehicle", "wickens_wheelset", "--set", "k_lateralx=1"], ["unknown parameter 'k_lateralx'"]),
+    (["--vehicle", "wickens_wheelset", "--contact", "rigid"], ["--contact"]),
+])
+def test_vehicle_mistakes_are_one_line(capsys, tmp_path, args, words):
+    refused(capsys, "critical-speed", "--out", tmp_path, *args, words=words)
+
+
+def test_broken_description_is_one_line(capsys, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(description_path("wickens_wheelset").read_text().replace('mass = "mass"', 'mass = "-mass"'))
+    refused(capsys, "simulate", "--vehicle", bad, "--out", tmp_path / "o", words=["mass must be positive"])
+
+
+def test_cooperrider_critical_speeds(capsys, tmp_path):
+    """The Cooperrider car through the command a user runs: the linear critical speed from the
+    eigenvalues (a hunting mode of a wheelset, not an undamped frame mode) and the large cycle
+    coming down to its end below it."""
+    code, out, err = cli(capsys, "critical-speed", "--vehicle", "cooperrider", "--quick", "--out", tmp_path)
+    assert code in (0, None), err
+    s = json.loads((tmp_path / "critical_speed.json").read_text())
+    assert s["linear_mode"].startswith("wheelset")
+    assert 2.0 < s["linear_frequency_hz"] < 10.0
+    assert 20.0 < s["nonlinear_critical_speed_m_s"] < s["linear_critical_speed_m_s"]
