@@ -5,12 +5,30 @@ side), so not part of the tests. Run from the repository root:
 
     .venv/bin/python benchmarks/cooperrider_reference.py critical            # ~10 s
     .venv/bin/python benchmarks/cooperrider_reference.py transient           # MODEL.md §7, 40 m/s, 10 s
-    .venv/bin/python benchmarks/cooperrider_reference.py cycle --speed 115 --duration 20
+    .venv/bin/python benchmarks/cooperrider_reference.py cycle --speed 115 --duration 30 --window 5 --save c115.npz
+    .venv/bin/python benchmarks/cooperrider_reference.py cycle --speed 90 --duration 15 --window 5 --start c115.npz
+
+Measured on this machine (one process, nice 10), recorded as the cross-check figures:
+
+* ``critical``: v_c = 109.01 m/s linearised at the settled static state (108.99 m/s at the all-zero
+  state), 4.694 Hz, λ = 0.00023 + 29.496i 1/s; dominant body frame2 (|y|: frame2 1, wheelset3 0.78,
+  wheelset4 0.73, frame1 0.72, wheelset1 0.55, wheelset2 0.52, car body 0.03). ~2 s.
+* ``transient`` (40 m/s, 10 s, BDF): decays. max |y| over 1–2 s: wheelset1 0.228 mm, frame1 0.210 mm;
+  over 9–10 s: wheelset1 4.0e-3 mm, frame1 3.8e-3 mm; at 10 s wheelset1 y = 1.6e-3 mm, frame1
+  1.7e-3 mm. The last seconds oscillate at 1.80 Hz and halve each second: the least-damped lateral
+  eigenvalue at 40 m/s is −0.690 + 11.254i 1/s (1.79 Hz). 106 s wall, 169 343 right-hand sides.
+* ``cycle --speed 115 --duration 30`` (from the large perturbation): a limit cycle, 5.723 Hz; half
+  peak-to-peak over the last 5 s [mm]: wheelset1 4.440, wheelset2 4.267, wheelset3 4.784,
+  wheelset4 4.663, frame1 8.246, frame2 8.723, car body 0.537; means −0.22 mm (bogie 1) and +0.21 to
+  +0.28 mm (bogie 2): this cycle is not mirror-symmetric. 487 s wall.
+* ``cycle --speed 90 --duration 15 --start`` (the 115 m/s end state): a limit cycle below the linear
+  critical speed, 5.085 Hz; wheelset1 6.319 mm, frame1 10.169 mm, wheelset3 6.777 mm, frame2
+  10.841 mm, car body 0.454 mm (still creeping up by ~1e-3 mm per 5 s). 289 s wall.
 
 ``transient``: MODEL.md §7 (inputTransient-Cooperrider.xml): all states 0 except wheelset 1
 y = 1e-4 m and wheelset 3 y = 8e-3 m, 10 s at 40 m/s; scipy BDF, rtol 1e-6, atol 1e-8.
 ``cycle``: from a large lateral perturbation (every wheelset y = 6 mm, the frames 4 mm, the leading
-wheelsets yawed 2 mrad) to a limit cycle; amplitudes are half the peak-to-peak of the last
+wheelsets yawed 2 mrad), or from the last state of an earlier ``--save`` (``--start``), to a limit cycle; amplitudes are half the peak-to-peak of the last
 ``--window`` seconds, frequency from the upward zero crossings of wheelset 1 y in that window.
 """
 import argparse
@@ -82,6 +100,7 @@ def main():
     ap.add_argument("--rtol", type=float, default=1e-6)
     ap.add_argument("--atol", type=float, default=1e-8)
     ap.add_argument("--save", default=None, help="write t and the states to this .npz")
+    ap.add_argument("--start", default=None, help="cycle: start from the last state of this --save file")
     args = ap.parse_args()
     model = CooperriderDytsi()
     if args.what == "critical":
@@ -111,6 +130,8 @@ def main():
             x0[I[f"wheelset{w}_y"]] = 6e-3
         x0[I["frame1_y"]] = x0[I["frame2_y"]] = 4e-3
         x0[I["wheelset1_yaw"]] = x0[I["wheelset3_yaw"]] = 2e-3
+        if args.start:
+            x0 = np.load(args.start)["x"][:, -1]
     print(f"{args.what}: {speed} m/s, {duration} s, {args.method} rtol {args.rtol:g} atol {args.atol:g}")
     sol, status, wall = integrate(model, x0, speed, duration, args.method, args.rtol, args.atol)
     if sol is None:

@@ -5,7 +5,7 @@ the model as coded, oddities included) on the RSGEO table beside it. It exists s
 railhunt assembles from a description can be compared with it, right-hand side against right-hand
 side, at many sampled states. It therefore uses nothing of ``railhunt.vehicle`` (nor of railhunt at
 all): plain numpy and scipy, one formula per line, each with the section of MODEL.md it comes from.
-It is written for clarity, not speed (about 0.3 ms per right-hand side).
+It is written for clarity, not speed (about 0.5 ms per right-hand side).
 
 Conventions (MODEL.md §0–§1): track-following frame, x forward, y to the left, z up; 66 first-order
 states in DYTSI's order, deviations from the nominal position; the wheelset's spin state β [rad/s]
@@ -20,6 +20,10 @@ Doubts, written down:
 * With R = 1e99 m (the default, as the XML has it) every 1/R term is ~1e-99 rather than 0: it is lost
   in rounding wherever it is added to a non-zero value, but it leaves, e.g., a lateral acceleration
   of v²/R ~ 1e-96 m/s² at the centred state. ``radius=math.inf`` gives exact zeros.
+* The all-zero state is not an equilibrium of the wheelsets (MODEL.md §8.11): each carries
+  2·N0 cos δ0 − (2 P_p + m g) = 104.4 N of normal force too much plus 2 × 22.1 N of spin creep force
+  upward, 148.6 N in all. :meth:`CooperriderDytsi.static_state` settles it (the whole car rises
+  5.2e-8 m); linearising there or at the all-zero state moves the linear critical speed by 0.02 m/s.
 """
 from __future__ import annotations
 
@@ -334,9 +338,10 @@ class CooperriderDytsi:
 
         Returns
         -------
-        F_L, M_L, F_U, M_U : ndarray, shape (72/2 · 2, 3)
+        F_L, M_L, F_U, M_U : ndarray, shape (36, 3)
             Track-frame force on the lower / upper body [N] and body-axis moment about its CoM
-            [N m], per link (spring and damper of the same points together), left links first.
+            [N m], per link (the spring and the damper on the same points together: 36 springs and
+            36 dampers), the 18 left links first, then the 18 right ones in the same order.
         """
         q, qd, th, thd = self._kinematics(x)
         U, L, pU, pL = self.link_U, self.link_L, self.link_pU, self.link_pL
