@@ -80,7 +80,7 @@ def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, pr
 
     if speeds:
         say("limit cycles")
-        lc = H.limit_cycles(model, sorted(speeds, reverse=True), duration=duration,
+        lc = H.limit_cycles(model, sorted(speeds, reverse=True), duration=duration, max_step=5.0,
                             progress=lambda v, r: say(f"limit cycles: {v:g} m/s"))
         save_figure(lc.plot(), out / "limit_cycles.png")
         write_netcdf_atomic(lc.to_xarray(), out / "data" / "limit_cycles.nc")
@@ -89,8 +89,10 @@ def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, pr
         numbers["limit_cycles"] = {f"{v:g}": dict(zip(lc.names, a.tolist()), frequency_hz=f)
                                    for v, a, f in zip(lc.speeds, lc.amplitudes, lc.frequencies)}
         md += ["## Limit cycles", "",
-               f"From the highest speed down, each run of {duration:g} s continuing from the last: amplitude "
-               "max |y| over the last 2 s of the leading wheelset and the frame of each bogie.", ""]
+               f"The large cycle followed from the highest speed down in steps of at most 5 m/s, each run of "
+               f"{duration:g} s continuing from the last (several cycles coexist, and a larger jump in speed can "
+               "land on another one): amplitude max |y| over the last 2 s of the leading wheelset and the frame "
+               "of each bogie, and the frequency of the coordinate moving most.", ""]
         md += _md_table(["speed [m/s]"] + [f"{n} [mm]" for n in lc.names] + ["frequency [Hz]", "status"],
                         [[f"{v:g}"] + [_mm(a) for a in amps] + ["–" if not np.isfinite(f) else f"{f:.2f}", s]
                          for v, amps, f, s in zip(lc.speeds, lc.amplitudes, lc.frequencies, lc.status)])

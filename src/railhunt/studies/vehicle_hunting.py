@@ -180,15 +180,32 @@ class LimitCycles:
 
 
 def limit_cycles(model: VehicleModel, speeds, *, duration: float = 10.0, window: float = 2.0, x0=None,
-                 names=None, dt: float = DEFAULT_DT, progress=None) -> LimitCycles:
+                 names=None, dt: float = DEFAULT_DT, max_step: float | None = None, stop_when_dead: bool = False,
+                 progress=None) -> LimitCycles:
     """Settle at each speed (in the order given), each run continuing from the last state.
 
     Starting high on a large cycle and going down follows the cycle's branch to where it ends.
+    With ``max_step`` [m/s], runs at intermediate speeds keep each change of speed that small
+    (several cycles coexist: a big jump in speed can land on another one); only the speeds
+    given are reported. With ``stop_when_dead``, the first speed without hunting is the last.
     """
     names = names or leading_bodies(model)
     amps, freqs, status, runs = [], [], [], []
     x = x0
+    v_prev = None
+    wheel = [j for j, n in enumerate(names) if n.startswith(tuple(w.name + "_" for w in model.description.wheelsets))]
     for v in speeds:
+        if max_step and v_prev is not None and x is not None:
+            n_mid = int(math.ceil(abs(v - v_prev) / max_step - 1e-9)) - 1
+            for k in range(1, n_mid + 1):
+                mid = v_prev + (v - v_prev) * k / (n_mid + 1)
+                r = run(model, float(mid), duration, x0=x, dt=dt)
+                x = r.states[-1].copy() if r.status == "ok" else None
+                if progress:
+                    progress(float(mid), r)
+                if x is None:
+                    break
+        v_prev = v
         r = run(model, float(v), duration, x0=x, dt=dt)
         runs.append(r)
         status.append(r.status)
@@ -203,6 +220,9 @@ def limit_cycles(model: VehicleModel, speeds, *, duration: float = 10.0, window:
             x = r.states[-1].copy()
         if progress:
             progress(float(v), r)
+        if stop_when_dead and (r.status != "ok" or max(amps[-1][j] for j in wheel) <= HUNTING_THRESHOLD):
+            break
+    speeds = list(speeds)[:len(runs)]
     return LimitCycles(vehicle=model.name, speeds=np.asarray(speeds, dtype=float), names=list(names),
                        amplitudes=np.array(amps), frequencies=np.array(freqs), status=status, runs=runs)
 
@@ -235,7 +255,8 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
     last step bisected (each trial from the cycle at the speed above) to ``tol`` [m/s]."""
     names = leading_bodies(model)
     speeds = np.arange(v_start, v_stop - 1e-9, -abs(step))
-    cyc = limit_cycles(model, speeds, duration=duration, x0=x0, names=names, dt=dt, progress=progress)
+    cyc = limit_cycles(model, speeds, duration=duration, x0=x0, names=names, dt=dt, stop_when_dead=True,
+                       progress=progress)
     wheel = [j for j, n in enumerate(names) if n.startswith(tuple(w.name + "_" for w in model.description.wheelsets))]
     hunting = [s == "ok" and max(a[j] for j in wheel) > HUNTING_THRESHOLD for a, s in zip(cyc.amplitudes, cyc.status)]
     if not hunting[0]:
@@ -245,7 +266,7 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
     if k is None:
         return NonlinearCriticalSpeed(model.name, "failed", f"the cycle survives down to {speeds[-1]:g} m/s",
                                       math.nan, (math.nan, float(speeds[-1])), cyc)
-    hi, lo = float(speeds[k - 1]), float(speeds[k])
+    hi, lo = float(cyc.speeds[k - 1]), float(cyc.speeds[k])
     x_hi = cyc.runs[k - 1].states[-1].copy()
     while hi - lo > tol:
         mid = 0.5 * (hi + lo)
