@@ -37,6 +37,7 @@ report-check: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
+	$(BIN)/python benchmarks/vehicles.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache

@@ -63,7 +63,7 @@ def simulate(vehicle, out: Path, speed, duration, perturb_y_mm, dt, settings, no
     if not (np.isfinite(perturb_y_mm) and abs(perturb_y_mm) * 1e-3 < lim):
         raise RailhuntInputError(f"--perturb-y must be smaller than {1e3 * lim:g} mm (the contact table), got {perturb_y_mm:g}")
     pert = {f"{w.name}_y": 1e-3 * perturb_y_mm for w in model.description.wheelsets}
-    r = H.run(model, speed, duration, perturbation=pert, dt=dt or H.DEFAULT_DT)
+    r = H.run(model, speed, duration, perturbation=pert, dt=dt)
     ds = r.to_xarray()
     write_netcdf_atomic(ds, out / "result.nc")
     write_csv_atomic(ds, out / "result.csv")

@@ -18,9 +18,13 @@ from railhunt.solver import integrate
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle.model import VehicleModel
 
-#: RK4 step of vehicle runs [s]: within 1 % of a 1e-4 s reference on the Cooperrider car's flange
-#: cycles (benchmarks/vehicle.py); stiffer vehicles pass their own.
-DEFAULT_DT = 1.0e-3
+#: Steps [s] the automatic step chooses from (whole divisors of the 5 ms output interval).
+NICE_STEPS = (2.5e-3, 1.25e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5, 1e-5, 5e-6)
+#: Fraction of RK4's stability limit 2.78/|λ|max at the static equilibrium that the automatic
+#: step uses: on the Cooperrider car's flange cycles |λ|max is up to 10 % above the equilibrium's
+#: (measured 1825 against 1673 1/s at 115 m/s, 2097 against 1909 at 52.5 m/s).
+STEP_SAFETY = 0.8
+DEFAULT_DT = None        # automatic
 #: A wheelset "hunts" when its lateral amplitude exceeds this [m].
 HUNTING_THRESHOLD = 5.0e-4
 
@@ -80,8 +84,26 @@ class VehicleRun:
         return plot_vehicle_run(self, names)
 
 
-def run(model: VehicleModel, speed: float, duration: float, *, x0=None, perturbation=None, dt: float = DEFAULT_DT,
-        output_interval: float = 2e-3) -> VehicleRun:
+def auto_step(model: VehicleModel, speed: float) -> float:
+    """The largest of :data:`NICE_STEPS` within :data:`STEP_SAFETY` of RK4's stability limit,
+    from the eigenvalues of the assembled right-hand side at the static equilibrium (dry friction
+    off: the split scheme solves it implicitly) [s]."""
+    fr = model.p[K.G_FRICTION_ON]
+    model.p[K.G_FRICTION_ON] = 0.0
+    try:
+        x0 = model.static_equilibrium(speed=speed)
+        lam = np.linalg.eigvals(jacobian(K.vehicle_rhs, x0, model.args([0.0], [speed])))
+    finally:
+        model.p[K.G_FRICTION_ON] = fr
+    # dry friction and clearances make the motion non-smooth: half the limit there, as the Y25's
+    # split scheme takes it (railhunt.studies.simulate)
+    safety = STEP_SAFETY if model.p[K.G_NK] == 0 else 0.5 * STEP_SAFETY
+    limit = safety * 2.78 / max(np.max(np.abs(lam)), 1e-9)
+    return next((h for h in NICE_STEPS if h <= limit), NICE_STEPS[-1])
+
+
+def run(model: VehicleModel, speed: float, duration: float, *, x0=None, perturbation=None, dt: float | None = DEFAULT_DT,
+        output_interval: float = 5e-3) -> VehicleRun:
     """Run a vehicle at constant speed by fixed-step RK4 (dry friction by the split scheme).
 
     Parameters
@@ -95,8 +117,8 @@ def run(model: VehicleModel, speed: float, duration: float, *, x0=None, perturba
         Initial state; default the static equilibrium with ``perturbation`` added.
     perturbation : dict, optional
         State name → value added to the initial state (default: every wheelset 5 mm to the left).
-    dt : float
-        RK4 step [s].
+    dt : float, optional
+        RK4 step [s]; default :func:`auto_step`.
     output_interval : float
         Spacing of saved samples [s] (a multiple of ``dt``).
     """
@@ -109,6 +131,8 @@ def run(model: VehicleModel, speed: float, duration: float, *, x0=None, perturba
         for name, value in perturbation.items():
             x0[model.index(name)] += value
     x0 = np.asarray(x0, dtype=float)
+    if dt is None:
+        dt = auto_step(model, speed)
     args = model.args([0.0], [speed])
     split = model.p[K.G_NK] > 0 and model.friction
     extra = {}

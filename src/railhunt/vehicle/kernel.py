@@ -316,7 +316,9 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tsv, aux, work, ref, iw, 
 
     # --- connection elements (eqs. §P, §B2, §B3) ---------------------------------------------------
     dd0 = dd1 = dd2 = dv0 = dv1 = dv2 = 0.0
-    for e in range(ie.shape[0]):
+    g0 = g1 = g2 = 0.0
+    n_el = ie.shape[0]
+    for e in range(n_el):
         kind = ie[e, IE_KIND]
         a = ie[e, IE_A]
         bo = ie[e, IE_B]
@@ -412,10 +414,19 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tsv, aux, work, ref, iw, 
             aux[ie[e, IE_AUX_D]] = dd
         if ie[e, IE_AUX_F] >= 0:
             aux[ie[e, IE_AUX_F]] = f
-        # +F on body a at its point, −F on body b at its point
-        _add_force(work, fo, a, f0, f1, f2, pax, pay, paz, uo, body_axes)
+        # +F on body a at its point, −F on body b at its point; the elements on the same points
+        # (one per direction) are summed first, so their moment is computed once
+        g0 += f0
+        g1 += f1
+        g2 += f2
+        if e + 1 < n_el and ie[e + 1, IE_SAME] == 1:
+            continue
+        _add_force(work, fo, a, g0, g1, g2, pax, pay, paz, uo, body_axes)
         if bo >= 0:
-            _add_force(work, fo, bo, -f0, -f1, -f2, pbx, pby, pbz, uo, body_axes)
+            _add_force(work, fo, bo, -g0, -g1, -g2, pbx, pby, pbz, uo, body_axes)
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
 
     # --- wheel–rail contact and the wheelsets' equations (eqs. §W2–§W7) ------------------------------
     for i in range(n_ws):
