@@ -813,6 +813,7 @@ def continue_command(
     tol: float = typer.Option(1e-4, "--tol", help="Corrector tolerance on the scaled residual."),
     settle: float = typer.Option(20.0, "--settle", help="Simulated time before the first orbit [s]."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
+    vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
 ):
     """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed."""
     import json
@@ -831,9 +832,11 @@ def continue_command(
             raise RailhuntInputError(f"{name} must be a positive number, got {v:g}")
     from railhunt.studies.wagon_continuation import wagon_branch
     from railhunt.fileio import write_netcdf_atomic, write_text_atomic
-    from railhunt.vehicle.parameters import load_parameters
 
-    p = _parameters(params, settings, contact)
+    if cli_vehicle.is_default(vehicle):
+        p = _parameters(params, settings, contact)
+    else:
+        model = cli_vehicle.load_model(vehicle, settings, params, contact)
     out = _out_dir(out)
 
     from rich.console import Console
@@ -849,8 +852,15 @@ def continue_command(
                                                              f"residual {d['residual']:.2g}"))
 
     with bar:
-        br = wagon_branch(p, from_speed=from_speed, to_speed=to, method=method, dt=dt, ds_max=ds_max, tol=tol,
-                          settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz", progress=progress)
+        if cli_vehicle.is_default(vehicle):
+            br = wagon_branch(p, from_speed=from_speed, to_speed=to, method=method, dt=dt, ds_max=ds_max, tol=tol,
+                              settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
+                              progress=progress)
+        else:
+            from railhunt.studies.vehicle_continuation import vehicle_branch
+            br = vehicle_branch(model, from_speed=from_speed, to_speed=to, dt=dt, ds_max=ds_max, tol=tol,
+                                settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
+                                progress=progress)
     files = [out / "branch.nc", out / "branch.csv", out / "special_points.csv", out / "summary.json"]
     if br.points:
         write_netcdf_atomic(br.to_xarray(), files[0])

@@ -94,65 +94,6 @@ class WagonModel(VehicleModel):
         self.mass_matrix = a.mass_matrix
         self.minv = a.minv
 
-    def static_equilibrium(self, speed=10.0, tol=1e-9):
-        """The centred wagon settled under gravity and preloads (friction states K = 0).
-
-        The static loads are carried by the slip springs C_g (model notes); K = 0 picks one of
-        the equilibria that dry friction allows. The vertical coordinates of the bogies are
-        solved first (the only ones a symmetric wagon moves); if the accelerations do not
-        vanish then (an asymmetric wagon), all positions except the spin angles are solved.
-
-        Returns
-        -------
-        ndarray
-            The state vector at equilibrium.
-        """
-        from scipy.optimize import least_squares
-
-        x = self.zero_state()
-        g = self.params.gravity.g
-        cg = self.params.primary.vertical.c_slip
-        load = (self.params.bogie.mass + 0.5 * self.params.carbody.mass) * g
-        for b in range(2):
-            x[L.bogie(b, 1)] = -load / (4.0 * cg)
-        elastic = self.formulation == "elastic"
-
-        def acc(k):          # index of the acceleration of position state k
-            return L.N_DOF + k if k < L.N_DOF else k + (L.E_QD - L.E_Q)
-
-        # symmetric wagon: bogie heights, wheelset x (and, elastic, the wheelsets' heights: they
-        # sink into the rails by the Hertz approach) and the steady spin rates (spin creep
-        # brakes the wheels slightly, so steady rolling needs a small longitudinal creepage)
-        sym = [L.bogie(0, 1), L.bogie(1, 1)] + [L.ws(i, 0) for i in range(4)]
-        if elastic:
-            sym += [L.E_Q + 2 * i for i in range(4)]
-        spin = [L.N_DOF + L.ws(i, 2) for i in range(4)]
-
-        def residual(vals, idx, rates):
-            xx = x.copy()
-            xx[idx] = vals[:len(idx)]
-            xx[rates] = vals[len(idx):]
-            d = self.rhs(0.0, xx, speed)
-            return np.concatenate([d[[acc(k) for k in idx]], d[[L.N_DOF + L.ws(i, 2) for i in range(4)]]])
-
-        def solve(idx):
-            v0 = np.concatenate([x[idx], x[spin]])
-            sol = least_squares(residual, v0, args=(idx, spin), xtol=1e-15, ftol=1e-15, gtol=1e-15)
-            x[idx] = sol.x[:len(idx)]
-            x[spin] = sol.x[len(idx):]
-            d = self.rhs(0.0, x, speed)
-            return max(np.max(np.abs(d[L.N_DOF:L.N_MECH])), np.max(np.abs(d[L.E_QD:]), initial=0.0))
-
-        worst = solve(sym)
-        if worst > tol:
-            idx = [k for k in range(L.N_DOF) if k not in [L.ws(i, 2) for i in range(4)]]
-            if elastic:
-                idx += list(range(L.E_Q, L.E_QD))
-            worst = solve(idx)
-            if worst > 1e3 * tol:
-                raise RailhuntInputError(f"no static equilibrium found (largest acceleration {worst:.3g})")
-        return x
-
     def energy(self, x, speed) -> float:
         """Mechanical energy [J] of the conservative model (creep and friction off): kinetic
         energy of all bodies in the moving frame plus elastic and gravitational potential.
