@@ -64,3 +64,16 @@ def test_cooperrider_critical_speeds(capsys, tmp_path):
     assert s["linear_mode"].startswith("wheelset")
     assert 2.0 < s["linear_frequency_hz"] < 10.0
     assert 20.0 < s["nonlinear_critical_speed_m_s"] < s["linear_critical_speed_m_s"]
+
+
+def test_continue_a_described_vehicle(capsys, tmp_path):
+    """Three orbits of the Cooperrider car's cycle from 90 m/s: converged, with the period of the
+    settled simulation (5.09 Hz: its limit-cycle table, README)."""
+    code, out, err = cli(capsys, "continue", "--vehicle", "cooperrider", "--from-speed", "90", "--to", "80",
+                         "--max-points", "3", "--tol", "1e-5", "--settle", "10", "--no-plots", "--out", tmp_path)
+    assert code in (0, None), err
+    ds = xr.open_dataset(tmp_path / "branch.nc")
+    assert ds.sizes["point"] == 3
+    assert float(ds["residual"].max()) < 1e-5
+    assert float(ds["speed"][0]) == 90.0 and float(ds["speed"][-1]) < 90.0
+    assert 1.0 / float(ds["period"][0]) == pytest.approx(5.09, rel=0.01)
