@@ -44,8 +44,14 @@ def observables(model: VehicleModel, names=None):
 
 
 def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, scale, dt: float,
-                     stability_tol: float = 1e-3, fd: str = "central", workers: int = 1) -> ShootingProblem:
-    """The shooting problem of a vehicle's hunting cycles, parameter the speed V [m/s]."""
+                     stability_tol: float = 0.01, fd: str = "central", workers: int = 1) -> ShootingProblem:
+    """The shooting problem of a vehicle's hunting cycles, parameter the speed V [m/s].
+
+    ``stability_tol``: multipliers within this of the unit circle count as neutral. Measured on the
+    Cooperrider car: its frames' pitch modes are undamped (the primary dampers are zero) and come
+    out of the finite-difference monodromy of the RK4 map at |μ| = 1.0009–1.0014 (angle ±2.77 rad
+    at 90 m/s = 7.93 Hz × the period), which 1e-3 would call unstable.
+    """
     n = model.n_state
     table = model.state_table()
     names = [r[0] for r in table]

@@ -218,7 +218,9 @@ def _relative_motion(work, uo, vo, a, bo, pax, pay, paz, pbx, pby, pbz):
             work[v + 2] + (work[v + 3] * pby - work[v + 4] * pbx) - waz)
 
 
-@numba.njit(cache=True)
+# error_model numpy: a division by zero gives inf/nan (the integrators stop on a non-finite state)
+# instead of a branch and a raise at every division (measured 2–6 % of an evaluation)
+@numba.njit(cache=True, error_model="numpy")
 def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tsv, aux, work, ref, iw, rw, bb, blk, ie, re, jr, ji,
                  qpairs, tsp):
     """Evaluate dx/dt of an assembled vehicle and its auxiliary outputs.
