@@ -331,3 +331,31 @@ def test_newton_and_chord_correctors_find_the_same_fold(broyden_iter, predictor)
         assert len(br.folds()) == 1 and br.special[-1].kind == "hopf"
     # (the secant steps through the vanishing orbit at μ = 0 onto the same orbits half a period
     # on; its Hopf end is then only a detected fold)
+
+
+def test_crossing_states_reintegrate_between_samples():
+    # On the stable cycle of the normal form at μ = −0.1 (radius hopf_snlc_cycle_radius, angular
+    # speed 1) sampled every 0.4 s, the crossings of y = 0 upwards are at x = r. Interpolating
+    # between samples cuts the circle's chord (x = r·cos 0.2 … r, error up to 2 %); re-integrating
+    # from the sample before each crossing at the step 1e-3 s finds r to 1e-6.
+    from railhunt.dynamics.periodic import crossing_states, section_crossings
+
+    pb = hopf_problem(600)
+    r = hopf_snlc_cycle_radius(-0.1)
+    t = np.arange(0.0, 20.0, 0.4) + 0.13
+    x = np.column_stack([r * np.cos(t), r * np.sin(t)])
+    _, xc_lin = section_crossings(t, x, pb.section, direction=1)
+    tc, xc = crossing_states(pb, t, x, -0.1, 1e-3, direction=1)
+    assert tc.size == xc_lin.shape[0] == 3
+    assert np.max(np.abs(xc_lin[:, 0] - r)) > 1e-3 * r         # what interpolation misses
+    assert np.max(np.abs(xc[:, 0] - r)) < 1e-6 and np.max(np.abs(xc[:, 1])) < 1e-6
+    assert np.allclose(tc, 2 * np.pi * np.arange(1, 4), atol=1e-6)
+
+
+def test_residual_scale_sets_the_equation_scales_and_the_arclength():
+    # A state given a residual scale 10× its scale: its periodicity equation and its unknown are
+    # measured in that size; the section's equation keeps the state scale.
+    pb = ShootingProblem(van_der_pol_rhs, lambda mu: (mu,), 2, coordinate_section(2, 1, 0.0), n_steps=100,
+                         scale=[1.0, 2.0], residual_scale=[10.0, 2.0])
+    assert np.allclose(pb.f_scale(), [10.0, 2.0, 2.0])
+    assert np.allclose(pb.u_scale(6.0), [10.0, 2.0, 6.0])

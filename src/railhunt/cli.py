@@ -776,10 +776,10 @@ def continue_command(
     settings: Optional[list[str]] = typer.Option(None, "--set", help=_SET_HELP),
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
     max_points: int = typer.Option(60, "--max-points", help="Orbits on the branch."),
-    method: str = typer.Option("rk4_split", "--method", help="Flow map: rk4_split (dry friction implicit) or rk4 (rate law, small steps)."),
-    dt: Optional[float] = typer.Option(None, "--dt", help="Target step of the flow map [s] (default 8e-4 rk4_split, 5e-5 rk4)."),
+    method: Optional[str] = typer.Option(None, "--method", help="Flow map: rk4_split (dry friction implicit) or rk4 (rate law); default rk4 for the elastic contact, rk4_split for the rigid."),
+    dt: Optional[float] = typer.Option(None, "--dt", help="Target step of the flow map [s] (default 1e-4 rk4 elastic, 8e-4 rk4_split rigid)."),
     ds_max: float = typer.Option(20.0, "--ds-max", help="Largest arclength step (state scales; speed in units of 0.05 m/s)."),
-    tol: float = typer.Option(1e-4, "--tol", help="Corrector tolerance on the scaled residual."),
+    tol: Optional[float] = typer.Option(None, "--tol", help="Corrector tolerance on the scaled residual (default 2e-3 elastic, 1e-4 rigid)."),
     settle: float = typer.Option(20.0, "--settle", help="Simulated time before the first orbit [s]."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
 ):
@@ -793,7 +793,7 @@ def continue_command(
         raise RailhuntInputError("--from-speed and --to must differ")
     if max_points < 2:
         raise RailhuntInputError(f"--max-points must be at least 2, got {max_points}")
-    if method not in ("rk4_split", "rk4"):
+    if method is not None and method not in ("rk4_split", "rk4"):
         raise RailhuntInputError(f"--method must be rk4_split or rk4, got {method!r}")
     for name, v in (("--dt", dt), ("--ds-max", ds_max), ("--tol", tol), ("--settle", settle)):
         if v is not None and not (np.isfinite(v) and v > 0):

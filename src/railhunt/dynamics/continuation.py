@@ -674,7 +674,8 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         Direction of the next step: the tangent from the linearisation (default), or the secant
         through the last two points (robust when the linearisation is noisy, as for a non-smooth
         model: the tangent of a nearly singular, inexact Jacobian jumps). The fold test then uses
-        the parameter component of the secant.
+        the parameter component of the secant. With the secant, the first step from a start point
+        without ``tangent`` is a step in the parameter alone.
     max_corrector : int
         Corrector iterations per step.
     broyden_iter : int
@@ -709,6 +710,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         return BranchPoint(p, u, t, ds_used, it, res, _cond(np.vstack([fz, t[None, :]])), mu, n_unst == 0,
                            n_unst, data)
 
+    param_step = False          # the first step is one in the parameter alone (its secant may turn)
     if branch is not None and branch.points:
         last = branch.points[-1]
         z = sc.z(last.u, last.parameter)
@@ -737,7 +739,14 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                 branch.message = (f"failed: the start point does not converge at {problem.parameter_name} = {p0:.6g}: "
                                   f"residual {rn:.3g}" + _diagnosis(problem, sc, z))
                 return branch
-            t = _null_tangent(fz, direction)
+            param_step = predictor == "secant"
+            if param_step:
+                # a secant needs two points: the first step is one in the parameter alone (the null
+                # vector of a noisy Jacobian may point anywhere in the states)
+                t = np.zeros(z.size)
+                t[-1] = 1.0 if direction >= 0 else -1.0
+            else:
+                t = _null_tangent(fz, direction)
             branch.points.append(make_point(z, t, 0.0, it, rn, lin, fz))
         else:
             lin, f, fz = sc.linearize(z)
@@ -774,7 +783,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                     t_n = (cor.z - z) / np.linalg.norm(cor.z - z)
                 else:
                     t_n = _tangent(fz_n, t)
-                if t_n @ t >= cos_turn or ds <= ds_min:
+                if t_n @ t >= cos_turn or ds <= ds_min or (param_step and len(branch.points) == 1):
                     accepted = True
                 else:
                     why = f"the tangent turned by {math.degrees(math.acos(min(1.0, max(-1.0, t_n @ t)))):.0f}°"
@@ -877,6 +886,9 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
                 # other side and the same orbits come back half a period shifted
                 sp.kind = "hopf"
                 sp.message = "end: the orbits shrink onto a stationary solution (Hopf point); " + sp.message
+        # the multiplier through +1 of the fold itself, seen one point earlier than the turn of
+        # the secant (whose parameter component lags the tangent's by half a step)
+        branch.special = [s for s in branch.special if not (s.kind == "branch_point" and s.index == k - 1)]
         branch.special.append(sp)
         if sp.kind == "hopf":
             return "hopf"

@@ -37,7 +37,7 @@ from railhunt.solver.rk4 import no_check, plain_hook, rk4_hooked
 __all__ = ["no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
            "ShootingProblem", "Linearization", "PeriodicOrbit", "find_periodic_orbit",
            "floquet_multipliers", "nontrivial_multipliers", "floquet_split", "stability_of", "section_crossings",
-           "orbit_from_trajectory"]
+           "crossing_states", "orbit_from_trajectory"]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -229,6 +229,8 @@ class Linearization:
         φ(x0, T; p).
     ok : bool
         All runs finished.
+    vector_field : ndarray (n_active,), optional
+        f(x0) on the active states: the eigenvector of the trivial multiplier.
     """
 
     residual: np.ndarray
@@ -238,6 +240,7 @@ class Linearization:
     end_state: np.ndarray
     ok: bool = True
     failed_column: str = ""
+    vector_field: np.ndarray | None = None
 
 
 class ShootingProblem:
@@ -286,6 +289,10 @@ class ShootingProblem:
     stability_tol : float
         A multiplier counts as outside the unit circle when |μ| > 1 + stability_tol [-] (the
         accuracy of the multipliers: ~1e-6 for smooth models, larger for non-smooth ones).
+    residual_scale : array_like (n,), optional
+        Scale of every state's periodicity equation [state units] (default ``scale``): a residual
+        counts as small against this, so a state whose motion does not repeat better than some
+        size (e.g. the jitter of a chattering contact) can be given that size.
     workers : int
         Threads over which the columns of a linearisation are run (the kernel releases the GIL;
         every thread gets its own copy of the args, which a model may write into). Measured in
@@ -299,7 +306,7 @@ class ShootingProblem:
                  parameter_scale: float = 1.0, jac=None, fd: str = "forward", fd_eps: float = 1e-6,
                  state_names=None, state_units=None, parameter_name: str = "p", parameter_unit: str = "-",
                  observables=None, stability_tol: float = 1e-6, fd_eps_period: float | None = None,
-                 workers: int = 1, compiled: bool = True):
+                 workers: int = 1, compiled: bool = True, residual_scale=None):
         if fd not in ("forward", "central"):
             raise RailhuntInputError(f"fd must be 'forward' or 'central', got {fd!r}")
         if int(n_steps) < 4:
@@ -323,6 +330,8 @@ class ShootingProblem:
         if np.any(self.section.normal[self.fixed] != 0):
             raise RailhuntInputError("the section must not involve a fixed state")
         self.scale = np.ones(self.n) if scale is None else np.broadcast_to(np.asarray(scale, float), (self.n,)).copy()
+        self.residual_scale = (self.scale.copy() if residual_scale is None
+                               else np.broadcast_to(np.asarray(residual_scale, float), (self.n,)).copy())
         self.parameter_scale = float(parameter_scale)
         self.state_names = list(state_names) if state_names is not None else [f"x{i}" for i in range(self.n)]
         self.state_units = list(state_units) if state_units is not None else ["-"] * self.n
@@ -357,13 +366,18 @@ class ShootingProblem:
         return x
 
     def u_scale(self, period_scale: float) -> np.ndarray:
-        """Scale of the unknowns (active state scales, then the period's)."""
-        return np.concatenate([self.scale[self.active], [period_scale]])
+        """Scale of the unknowns (active residual scales, then the period's).
+
+        The residual scales, not the state scales: a state that does not repeat better than some
+        size (``residual_scale``) moves by that much between neighbouring orbits at random, and
+        measured in its own scale it would swamp the arclength and the secant of a branch.
+        """
+        return np.concatenate([self.residual_scale[self.active], [period_scale]])
 
     def f_scale(self) -> np.ndarray:
-        """Scale of the equations: state scales, and the section's value per unit move."""
+        """Scale of the equations: residual scales of the states, and the section's value per unit move."""
         sec = float(np.sum(np.abs(self.section.normal) * self.scale)) or 1.0
-        return np.concatenate([self.scale[self.active], [sec]])
+        return np.concatenate([self.residual_scale[self.active], [sec]])
 
     # -- flows ------------------------------------------------------------------------------
     def flow(self, x0s, period: float, p: float):
@@ -410,6 +424,10 @@ class ShootingProblem:
 
     def trajectory(self, x0, period: float, p: float, save_every: int = 1):
         """The orbit sampled every ``save_every`` steps: (t [s], x (k, n))."""
+        return self.run(x0, period, p, period / self.n_steps, save_every)
+
+    def run(self, x0, duration: float, p: float, dt: float, save_every: int = 1):
+        """A run of the flow's integrator over ``duration`` [s] at step ``dt`` [s]: (t [s], x (k, n))."""
         args = self.args_of(p)
         x0 = np.ascontiguousarray(x0, dtype=float).copy()
         rhs, hook, start, check = self.rhs, self.hook, self.start, self.check
@@ -417,8 +435,7 @@ class ShootingProblem:
         if not self.compiled:
             rhs, hook, start, check, kern = rhs.py_func, hook.py_func, start.py_func, check.py_func, kern.py_func
         start(0.0, x0, args)
-        t, x, n_saved, code, _ = kern(rhs, hook, check, x0, 0.0, float(period), period / self.n_steps,
-                                      int(save_every), args)
+        t, x, n_saved, code, _ = kern(rhs, hook, check, x0, 0.0, float(duration), float(dt), int(save_every), args)
         return t[:n_saved].copy(), x[:n_saved].copy()
 
     def residual(self, u, p) -> np.ndarray:
@@ -489,7 +506,17 @@ class ShootingProblem:
         fu[na, :na] = self.section.normal[self.active]
         fp = np.concatenate([d_p, [0.0]])
         ok = ok and bool(np.all(np.isfinite(fu)) and np.all(np.isfinite(fp)))
-        return Linearization(res, fu, fp, mono, end, ok, failed)
+        return Linearization(res, fu, fp, mono, end, ok, failed, self.vector_field(x0, p)[self.active])
+
+    def vector_field(self, x0, p) -> np.ndarray:
+        """f(x0; p) as the flow's first step sees it (after the start function)."""
+        args = self.args_of(p)
+        x = np.ascontiguousarray(x0, dtype=float).copy()
+        out = np.zeros(self.n)
+        start, rhs = (self.start, self.rhs) if self.compiled else (self.start.py_func, self.rhs.py_func)
+        start(0.0, x, args)
+        rhs(0.0, x, out, args)
+        return out
 
     def smoothness_defect(self, u, p):
         """Per active state: mismatch of forward and backward differences of the flow [-].
@@ -543,8 +570,8 @@ def nontrivial_multipliers(multipliers) -> tuple[np.ndarray, complex]:
 def floquet_split(lin: "Linearization", scale) -> tuple[np.ndarray, complex, float]:
     """Multipliers of a linearisation without the trivial one: (rest by decreasing modulus, trivial, alignment).
 
-    The trivial multiplier belongs to the flow direction f(x0) ≈ ∂φ/∂T: it is the eigenvalue whose
-    eigenvector is most nearly parallel to ∂φ/∂T (in the scaled norm). For a smooth model and a
+    The trivial multiplier belongs to the flow direction f(x0) (≈ ∂φ/∂T): it is the eigenvalue whose
+    eigenvector is most nearly parallel to f(x0) (in the scaled norm). For a smooth model and a
     fine step it is 1 to the accuracy of the differences; a discretisation that is not invariant
     under a shift of the start point along the orbit (the split dry-friction scheme is first order)
     moves it away from 1, and then "closest to 1" could pick a physical multiplier instead.
@@ -555,7 +582,10 @@ def floquet_split(lin: "Linearization", scale) -> tuple[np.ndarray, complex, flo
         mu, vec = np.linalg.eig(lin.monodromy)
     except np.linalg.LinAlgError:
         return np.full(na - 1, np.nan + 0j), complex("nan"), math.nan
-    flow = lin.f_u[:na, na] / scale
+    # f(x0) itself where the linearisation has it: ∂φ/∂T of a fixed-step map also holds the change
+    # of the discretisation with the step T/N, which an expanding direction amplifies
+    f0 = getattr(lin, "vector_field", None)
+    flow = (f0 if f0 is not None and np.all(np.isfinite(f0)) and np.any(f0) else lin.f_u[:na, na]) / scale
     v = vec / scale[:, None]
     nf = np.linalg.norm(flow)
     if not (np.isfinite(nf) and nf > 0):
@@ -721,16 +751,21 @@ def find_periodic_orbit(problem: ShootingProblem, x0, period: float, p: float, *
                                  f"the integration stopped (run perturbed in {lin.failed_column or 'the parameter'})")
         fs = lin.residual / sf
         res_norm = float(np.max(np.abs(fs)))
+        if res_norm < tol:          # the guess is already an orbit to the tolerance
+            return _orbit(problem, u, p, lin, it - 1, res_norm, measure)
         a = lin.f_u * su[None, :] / sf[:, None]
         du, cond = _scaled_solve(a, -fs)
         if not np.all(np.isfinite(du)):
             break
         lam = 1.0
+        merit = float(np.linalg.norm(fs))
         for _ in range(5):
             u_new = u + lam * du * su
             r_new = problem.residual(u_new, p)
             rn = float(np.max(np.abs(r_new / sf)))
-            if np.isfinite(rn) and (rn < res_norm or rn < tol):
+            # the merit function of damped Newton is the 2-norm (Deuflhard 2004, §3.1); on a noisy
+            # map a step that lowers most residuals may raise the largest one a little
+            if np.isfinite(rn) and (float(np.linalg.norm(r_new / sf)) < merit or rn < tol):
                 break
             lam *= 0.5
         else:
@@ -818,6 +853,50 @@ def section_crossings(t, x, section: Section, direction: int = 1):
     tc = t[k] + w * (t[k + 1] - t[k])
     xc = x[k] + w[:, None] * (x[k + 1] - x[k])
     return tc, xc
+
+
+def crossing_states(problem: ShootingProblem, t, x, p: float, dt: float, direction: int = 1):
+    """Section crossings of a sampled run of the problem's flow, each re-integrated at the flow's step.
+
+    Interpolating between output samples (e.g. every 5 ms) misplaces every state that moves on a
+    shorter time scale (a wheelset on its contact springs rings at ~160 Hz), and the crossing
+    states then scatter from crossing to crossing by the interpolation error alone. Here each
+    crossing is found again on a run from the sample before it at the step ``dt`` (that of the
+    sampled run, so that the runs continue it exactly), and interpolated between two of its steps.
+
+    Parameters
+    ----------
+    problem : ShootingProblem
+        Its section, integrator and step (the period guess over N steps).
+    t, x : ndarray (k,), (k, n)
+        The sampled run (its samples exact states of the same flow, e.g. a simulation with the
+        same method and step).
+    p : float
+        Parameter of the run.
+    dt : float
+        Integration step [s].
+    direction : {1, -1, 0}
+        As for :func:`section_crossings`.
+
+    Returns
+    -------
+    (ndarray (c,), ndarray (c, n))
+        Crossing times [s] and states.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    s = (x - problem.section.anchor[None, :]) @ problem.section.normal
+    a, b = s[:-1], s[1:]
+    k = np.nonzero(((a < 0) & (b >= 0)) if direction > 0 else (((a > 0) & (b <= 0)) if direction < 0 else (a * b < 0)))[0]
+    tc, xc = [], []
+    for i in k:
+        h = float(t[i + 1] - t[i])
+        ts, xs = problem.run(x[i], h, p, h / max(1, int(math.ceil(h / float(dt) - 1e-9))))
+        tt, xx = section_crossings(ts, xs, problem.section, direction)
+        if tt.size:
+            tc.append(t[i] + tt[0])
+            xc.append(xx[0])
+    return np.array(tc), np.array(xc).reshape(len(xc), x.shape[1])
 
 
 def orbit_from_trajectory(t, x, section: Section, direction: int = 1, n_last: int = 3):

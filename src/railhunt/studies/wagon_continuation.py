@@ -29,8 +29,8 @@ import numba
 import numpy as np
 
 from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
-from railhunt.dynamics.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section,
-                                        find_periodic_orbit, orbit_from_trajectory)
+from railhunt.dynamics.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section, crossing_states,
+                                        find_periodic_orbit, section_crossings)
 from railhunt.studies.simulate import BODIES, simulate
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
@@ -41,8 +41,26 @@ from railhunt.vehicle.wagon import WagonModel
 __all__ = ["wagon_start", "body_observables", "wagon_shooting", "wagon_start_orbit", "wagon_branch",
            "WAGON_SECTION_STATE"]
 
-#: The phase condition: this state's value through zero.
-WAGON_SECTION_STATE = "bogie1_y_rate"
+#: The phase condition: this state through zero, upwards — bogie 1 crossing the track centre.
+#: Not its lateral velocity through zero (the extreme of the motion): there the leading wheels are
+#: in flange contact and the elastic wheelsets bounce, and the settled motion's return to that
+#: section jitters 10–20 times more (measured at 22 m/s, RK4 at 5e-5 s: period ±1e-4 s against
+#: ±1e-5 s, wheelset roll rates ±35 % of their half amplitude against ±2 %).
+WAGON_SECTION_STATE = "bogie1_y"
+
+#: Flow map of the shooting problem per contact formulation: (method, step [s]). The elastic wheels
+#: lift off and strike the rail several times per period (peak normal forces of 100–400 kN at 22–30 m/s);
+#: the split scheme at its usual 0.8 ms steps does not resolve these impacts (its flow map jumps:
+#: finite differences of the flow grow like 1/step), RK4 with the rate form of the friction law at
+#: 0.1 ms does (period and amplitudes within 0.05 % of RK4 at 25 µs, measured at 22 and 30 m/s).
+FLOW_DEFAULTS = {"rigid": ("rk4_split", 8e-4), "elastic": ("rk4", 1e-4)}
+
+#: Corrector tolerance per contact formulation (scaled residual, :func:`wagon_branch`).
+TOL_DEFAULTS = {"rigid": 1e-4, "elastic": 2e-3}
+
+#: Standard deviations of a state's return jitter on the settled motion that its residual may keep
+#: (:func:`residual_scales`).
+JITTER_SIGMAS = 5.0
 
 
 @numba.njit(cache=True)
@@ -103,9 +121,35 @@ def _scale_from(states) -> np.ndarray:
 SPEED_SCALE = 0.05
 
 
-def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str = "rk4_split",
+def flow_defaults(model: WagonModel, method: str | None = None, dt: float | None = None) -> tuple[str, float]:
+    """The flow map's (method, step [s]): the given ones, else :data:`FLOW_DEFAULTS` of the model's formulation."""
+    m0, dt0 = FLOW_DEFAULTS[getattr(model, "formulation", "rigid")]
+    method = method or m0
+    if method not in ("rk4_split", "rk4"):
+        raise RailhuntInputError(f"continuation method must be 'rk4_split' or 'rk4', got {method!r}")
+    if dt is None:
+        dt = dt0 if method == m0 else (8e-4 if method == "rk4_split" else 5e-5)
+    return method, float(dt)
+
+
+def residual_scales(scale, jitter, tol: float) -> np.ndarray:
+    """Scale of every state's periodicity equation: its scale, or its jitter's allowance if larger.
+
+    A state i counts as periodic when |φ_i(x0) − x0_i| ≤ max(tol·scale_i, k·jitter_i), k =
+    :data:`JITTER_SIGMAS`, jitter_i the standard deviation of the state at the section over the
+    settled simulation: no orbit is asked to repeat better than the settled motion repeats itself.
+    Measured on the elastic wagon: its vertical and friction states (wheel lift-off and impacts)
+    jitter by 1–3 % of their half amplitudes from period to period, and Newton's method on them
+    stalls at that level (residual floor ~1e-2 whatever the steps), while the lateral states
+    repeat to ~1e-4.
+    """
+    scale = np.asarray(scale, dtype=float)
+    return np.maximum(scale, JITTER_SIGMAS * np.asarray(jitter, dtype=float) / float(tol))
+
+
+def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str | None = None,
                    dt: float | None = None, fd: str = "forward", stability_tol: float = 0.02,
-                   speed_scale: float = SPEED_SCALE, workers: int = 1) -> ShootingProblem:
+                   speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None) -> ShootingProblem:
     """The shooting problem of the wagon's hunting cycles, parameter the speed V [m/s].
 
     Parameters
@@ -115,11 +159,15 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
         The expected period [s]; with ``dt`` it fixes the number of steps per period.
     scale : ndarray (n_state,), optional
         State scales (default: 0.1 mm, 0.1 mrad, … and 100 N).
-    method : {"rk4_split", "rk4"}
-        Split scheme (default step 0.8 ms, stable at the speeds of interest) or plain RK4
-        (default step 5e-5 s, the seed's).
+    method : {"rk4_split", "rk4"}, optional
+        Split scheme (friction states solved implicitly at the end of every step) or plain RK4
+        (friction states integrated with the rate law); default per contact formulation
+        (:data:`FLOW_DEFAULTS`).
     dt : float, optional
-        Target step [s]; N = ceil(period/dt).
+        Target step [s]; N = ceil(period/dt). Default: :data:`FLOW_DEFAULTS` (0.8 ms for the split
+        scheme otherwise, 5e-5 s for RK4 otherwise: the seed's).
+    residual_scale : ndarray (n_state,), optional
+        Scales of the periodicity equations (:func:`residual_scales`; default ``scale``).
     fd : {"forward", "central"}
     stability_tol : float
         See :func:`wagon_branch`.
@@ -128,10 +176,7 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     workers : int
         Threads for the columns of the linearisation.
     """
-    if method not in ("rk4_split", "rk4"):
-        raise RailhuntInputError(f"continuation method must be 'rk4_split' or 'rk4', got {method!r}")
-    if dt is None:
-        dt = 8e-4 if method == "rk4_split" else 5e-5
+    method, dt = flow_defaults(model, method, dt)
     table = _state_table(model)
     n = _n_state(model)
     names = [r[0] for r in table]
@@ -151,51 +196,74 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
                            scale=scale, parameter_scale=speed_scale, fd=fd, state_names=names, state_units=units,
                            workers=workers,
                            parameter_name="speed", parameter_unit="m/s", observables=body_observables(model),
-                           stability_tol=stability_tol)
+                           stability_tol=stability_tol, residual_scale=residual_scale)
 
 
 @dataclass
 class WagonStart:
-    """The settled simulation and the first converged orbit of a wagon branch."""
+    """The settled simulation and the first converged orbit of a wagon branch.
+
+    ``guess_residual``: scaled residual of the settled motion's last section crossing (before
+    Newton); ``jitter``: standard deviation of every state over the settled motion's section
+    crossings [state units] (:func:`residual_scales`).
+    """
 
     orbit: PeriodicOrbit
     shooting: ShootingProblem
     settle_message: str
     guess_residual: float
     period_guess: float
+    jitter: np.ndarray | None = None
+    period_jitter: float = math.nan
 
 
-def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float = 20.0, method: str = "rk4_split",
-                      dt: float | None = None, tol: float = 1e-7, max_iter: int = 15, fd: str = "forward",
-                      perturb_y: float = 0.005, stability_tol: float = 0.02, workers: int = 1) -> WagonStart:
-    """Settle the perturbed wagon at ``speed`` and converge its cycle by Newton's method."""
-    r = simulate(model=model, speed=float(speed), duration=float(settle), perturb_y=perturb_y, method="rk4_split")
+def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float = 20.0, method: str | None = None,
+                      dt: float | None = None, tol: float = 1e-3, max_iter: int = 15, fd: str = "forward",
+                      perturb_y: float = 0.005, stability_tol: float = 0.02, workers: int = 1,
+                      x0=None) -> WagonStart:
+    """Settle the wagon at ``speed`` and converge its cycle by Newton's method.
+
+    The settling run uses the flow map's own integrator and step (its samples are states of the
+    same discrete map); its section crossings over the second half of ``settle`` give the start
+    point, the period and the jitter that sets the residual scales (:func:`residual_scales`).
+    ``x0``: start state of the settling run (default: the centred wagon with its wheelsets
+    displaced by ``perturb_y`` [m]).
+    """
+    method, dt = flow_defaults(model, method, dt)
+    r = simulate(model=model, speed=float(speed), duration=float(settle), perturb_y=perturb_y, x0=x0,
+                 method=method, dt=dt, output_interval=dt * math.ceil(5e-3 / dt - 1e-9))
     if r.status != "ok":
         raise RailhuntInputError(f"cannot start the branch at {speed:g} m/s: {r.message}")
     last = r.t >= r.t[-1] - 0.5 * settle
     names = [row[0] for row in _state_table(model)]
     sec = coordinate_section(_n_state(model), names.index(WAGON_SECTION_STATE), 0.0)
-    try:
-        x0, period = orbit_from_trajectory(r.t[last], r.states[last], sec, direction=1)
-    except RailhuntInputError:
-        raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the wagon settles)") from None
     osc = r.oscillation_amplitudes(0.25 * settle)
-    if max(osc[f"wheelset{i}"] for i in range(1, 5)) < 1e-4:
+    tc, _ = section_crossings(r.t[last], r.states[last], sec, direction=1)
+    if tc.size < 2 or max(osc[f"wheelset{i}"] for i in range(1, 5)) < 1e-4:
         raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the wagon settles)")
-    sh = wagon_shooting(model, period=period, scale=_scale_from(r.states[last]), method=method, dt=dt, fd=fd,
+    scale = _scale_from(r.states[last])
+    sh = wagon_shooting(model, period=float(np.mean(np.diff(tc))), scale=scale, method=method, dt=dt, fd=fd,
                         stability_tol=stability_tol, workers=workers)
-    u = sh.pack(x0, period)
+    tc, xc = crossing_states(sh, r.t[last], r.states[last], float(speed), dt, direction=1)
+    if tc.size < 2:
+        raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the wagon settles)")
+    k = min(3, tc.size - 1)
+    x_start, period = xc[-1].copy(), float((tc[-1] - tc[-1 - k]) / k)
+    jitter = xc.std(axis=0) if tc.size >= 4 else np.zeros(sh.n)
+    sh.residual_scale = residual_scales(scale, jitter, tol)
+    u = sh.pack(x_start, period)
     guess = float(np.max(np.abs(sh.residual(u, speed) / sh.f_scale())))
-    orbit = find_periodic_orbit(sh, x0, period, float(speed), tol=tol, max_iter=max_iter)
-    return WagonStart(orbit, sh, r.message, guess, period)
+    orbit = find_periodic_orbit(sh, x_start, period, float(speed), tol=tol, max_iter=max_iter)
+    return WagonStart(orbit, sh, r.message, guess, period, jitter,
+                      float(np.std(np.diff(tc))) if tc.size >= 3 else math.nan)
 
 
 def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 30.0, to_speed: float = 10.0,
-                 model: WagonModel | None = None, method: str = "rk4_split", dt: float | None = None,
+                 model: WagonModel | None = None, method: str | None = None, dt: float | None = None,
                  ds: float = 10.0, ds_max: float = 20.0, ds_min: float = 0.05, max_points: int = 60,
-                 tol: float = 1e-4, settle: float = 20.0, checkpoint=None, progress=None, fd: str = "forward",
+                 tol: float | None = None, settle: float = 20.0, checkpoint=None, progress=None, fd: str = "forward",
                  locate: bool = True, predictor: str = "secant", max_turn_deg: float = 60.0,
-                 stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1) -> Branch:
+                 stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1, x0=None) -> Branch:
     """The branch of hunting cycles from the large cycle at ``from_speed`` towards ``to_speed``.
 
     The continuation turns at the folds; it stops when the speed leaves [min, max] of the two
@@ -245,24 +313,29 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
         raise RailhuntInputError("from_speed and to_speed must differ")
     params = params if params is not None else (model.params if model is not None else load_parameters())
     model = model or WagonModel(params)
+    method, dt = flow_defaults(model, method, dt)
+    tol = float(tol if tol is not None else TOL_DEFAULTS[getattr(model, "formulation", "rigid")])
     signature = json.dumps({"params": to_dict(params), "from": from_speed, "to": to_speed, "method": method,
-                            "dt": dt, "tol": tol, "fd": fd, "settle": settle}, sort_keys=True)
+                            "dt": dt, "tol": tol, "fd": fd, "settle": settle,
+                            "x0": None if x0 is None else np.asarray(x0, float).tolist()}, sort_keys=True)
     restored = Branch.load_checkpoint(checkpoint, signature) if checkpoint else None
     if restored is not None and restored.points and "scale" in restored.extra:
         # resume: the problem is rebuilt from what the checkpoint kept, without settling again
         sh = wagon_shooting(model, period=restored.extra["period0"], scale=np.array(restored.extra["scale"]),
-                            method=method, dt=dt, fd=fd, stability_tol=stability_tol, workers=workers)
+                            method=method, dt=dt, fd=fd, stability_tol=stability_tol, workers=workers,
+                            residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])))
         orbit, extra = None, restored.extra
     else:
         restored = None
         start = wagon_start_orbit(model, from_speed, settle=settle, method=method, dt=dt, fd=fd, tol=tol,
-                                  max_iter=25, stability_tol=stability_tol, workers=workers)
+                                  max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0)
         if start.orbit.status != "ok":
             return Branch(status="failed", message=f"failed: the start orbit at {from_speed:g} m/s did not converge "
                                                    f"(guess residual {start.guess_residual:.3g}): {start.orbit.message}",
                           parameter_name="speed", parameter_unit="m/s")
         sh, orbit = start.shooting, start.orbit
-        extra = {"scale": sh.scale.tolist(), "period0": start.period_guess, "settle": start.settle_message,
+        extra = {"scale": sh.scale.tolist(), "residual_scale": sh.residual_scale.tolist(),
+                 "period0": start.period_guess, "settle": start.settle_message,
                  "guess_residual": start.guess_residual, "n_steps": sh.n_steps}
     br = continue_periodic_orbits(sh, orbit, checkpoint=checkpoint, signature=signature, restored=restored,
                                     extra=extra, direction=1 if to_speed > from_speed else -1, ds=ds, ds_max=ds_max,
