@@ -6,7 +6,7 @@ Reports, after one warm-up (compilation) where it matters:
 
 * the subcritical Hopf normal form from its stable cycle through the fold to the Hopf point, and
   the cubic-spring wheelset from its Hopf point to 75 m/s (wall time, orbits, runs of one period);
-* the wagon: one linearisation (84 states: 82 runs of one period) with 1 and with ``--workers``
+* the wagon: one linearisation (one run of one period per active state, the period and the speed) with 1 and with ``--workers``
   threads, the start (20 s settling simulation and Newton's method at 30 m/s), and a branch of
   ``--points`` orbits down from 30 m/s (wall time per orbit).
 """

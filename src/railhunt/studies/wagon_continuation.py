@@ -6,14 +6,19 @@ state table — so that it can be re-run unchanged when the kernel's contact for
 
 Set-up (:func:`wagon_shooting`):
 
-* flow: fixed-step RK4 with the split scheme (``"rk4_split"``: RK4 for the mechanics, dry friction
-  solved implicitly at the end of every step) or plain RK4 (``"rk4"``, friction states integrated
-  with the rate law, small steps), N steps of T/N per period;
-* phase condition: the lateral velocity of bogie 1 through zero (upwards);
+* flow: fixed-step RK4 with the rate form of the friction law (``"rk4"``) or with the split scheme
+  (``"rk4_split"``: RK4 for the mechanics, dry friction solved implicitly at the end of every
+  step), N steps of T/N per period; defaults per contact formulation (:data:`FLOW_DEFAULTS`);
+* phase condition: bogie 1 crossing the track centre (lateral displacement through zero, upwards);
 * fixed states: the four wheelset spin angles (cyclic: only their rates enter the forces, and the
   angles grow along a cycle because steady rolling has a small creepage);
 * scales: half the peak-to-peak motion of every state over the start cycle (floors 0.1 mm, 0.1 mrad,
-  100 N), so that arclength and residuals weigh bodies and friction states alike.
+  100 N), so that arclength and residuals weigh bodies and friction states alike; residual scales
+  from the scatter of the settled motion (:func:`residual_scales`).
+
+On the elastic wagon the continuation stops within a few hundredths of a m/s of its start: the
+wheels lift off and strike the rail several times per period, and Newton's method stops at the
+map's noise (docs/continuation.md, "The Y25 wagon").
 
 :func:`wagon_branch` settles the wagon on its large cycle at the start speed (a simulation),
 converges the orbit by Newton's method and follows it in the speed; the folds of the branch are the
@@ -278,15 +283,17 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
         Start speed (a simulation settles there on the large cycle) and the speed towards which
         the branch is followed first [m/s].
     method, dt, fd
-        Flow map (:func:`wagon_shooting`).
+        Flow map (:func:`wagon_shooting`; defaults :data:`FLOW_DEFAULTS`).
     ds, ds_max, ds_min : float
         Arclength steps in units of the state scales (≈ half the cycle's amplitude per unit) and of
         :data:`SPEED_SCALE` (so ds = 10 is ≈ 0.5 m/s away from folds).
     max_points : int
-    tol : float
-        Corrector tolerance on the scaled residual [-] (1e-4 of every state's half amplitude:
-        0.5 µm on a 5 mm motion). Measured: the fixed-step map of the wagon has a noise floor of
-        ~1e-5 at 30 m/s and ~8e-5 at 24 m/s, where Newton's steps stop lowering the residual.
+    tol : float, optional
+        Corrector tolerance on the scaled residual [-] (default :data:`TOL_DEFAULTS`: rigid 1e-4,
+        measured noise floor ~1e-5–8e-5 of its map; elastic 2e-3 of every state's half amplitude,
+        or 5 σ of its scatter (:func:`residual_scales`): Newton stalls at ~1e-2 in the plain scale).
+    x0 : ndarray, optional
+        Start state of the settling run (e.g. a state on the large cycle at a nearby speed).
     settle : float
         Simulated time before the first orbit [s].
     checkpoint : path, optional
