@@ -858,7 +858,8 @@ def continue_command(
                               progress=progress)
         else:
             from railhunt.studies.vehicle_continuation import vehicle_branch
-            br = vehicle_branch(model, from_speed=from_speed, to_speed=to, dt=dt, ds_max=ds_max, tol=tol,
+            br = vehicle_branch(model, from_speed=from_speed, to_speed=to, dt=dt, ds_max=ds_max,
+                                tol=1e-5 if tol is None else tol,
                                 settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
                                 progress=progress)
     files = [out / "branch.nc", out / "branch.csv", out / "special_points.csv", out / "summary.json"]
