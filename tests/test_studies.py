@@ -12,6 +12,7 @@ import xarray as xr
 from railhunt.studies import studies as S
 from railhunt.studies.hunting import LimitCycleResult
 from railhunt.studies.simulate import BODIES, simulate
+from railhunt.vehicle import layout as L
 from railhunt.vehicle.parameters import load_parameters
 from railhunt.vehicle.wagon import WagonModel
 
@@ -91,29 +92,43 @@ def test_bifurcation_two_speeds_has_both_branches():
 
 
 @pytest.fixture(scope="module")
-def engaged_states(model):
-    # states on the 33 m/s cycle with the lateral primary stops engaged (our wagon's deflection
-    # exceeds the 10 mm play there; it does not at 25 m/s)
-    r = simulate(model=model, speed=33.0, duration=8.0, method="rk4_split")
-    pen = S.clearance_penetration(r)
-    idx = np.flatnonzero(pen > 0)
-    assert idx.size > 0
-    return r.states[idx[np.linspace(0, idx.size - 1, 4).round().astype(int)]]
+def rigid_params():
+    return load_parameters().replace(**{"contact.formulation": "rigid"})
 
 
-def test_step_limit_decreases_with_kclear(engaged_states):
+@pytest.fixture(scope="module")
+def engaged_states(rigid_params):
+    # States with every lateral primary stop engaged 0.5 mm deep, by construction: the settled
+    # wagon with its wheelsets moved 2 or 3 mm to one side (on the tread, below flange contact)
+    # and both bogie frames moved 10.5 mm further (the 10 mm play, seed §2.2), to either side.
+    # Built, not picked from a run: the stops engage on the elastic flange cycles (28-50 m/s),
+    # but which samples of such a run are engaged, and how deep, changes with rounding.
+    m = WagonModel(rigid_params)
+    c = rigid_params.primary.lateral.clearance
+    out = []
+    for y_w in (2e-3, 3e-3):
+        for sign in (1.0, -1.0):
+            x = m.place_wheelsets(m.static_equilibrium(33.0), sign * y_w)
+            for b in range(2):
+                x[L.bogie(b, 0)] = sign * (y_w + c + 0.5e-3)
+            out.append(x)
+    states = np.array(out)
+    assert np.all(np.abs(states[:, [L.bogie(b, 0) for b in range(2)]] - states[:, [L.ws(0, 1)]]) > c)
+    return states
+
+
+def test_step_limit_decreases_with_kclear(engaged_states, rigid_params):
     # Physics: with a stop engaged, K_clear adds stiffness between frame and axle box; at 1e9 N/m
     # the stop mode alone has |λ| ~ sqrt(4·1e9 N/m / ~1.5e3 kg) ~ 1.6e3 1/s, above the stiffest
-    # mechanical mode without it (~8e2 1/s), so the spectral radius grows and the RK4 limit
-    # 2.785/|λ| falls. The same states for every K_clear isolate the stop's effect.
+    # mechanical mode without it (here the wheelsets' spin-creep mode, ~6e2 1/s on the tread), so
+    # the spectral radius grows and the RK4 limit 2.785/|λ| falls. The same states for every
+    # K_clear isolate the stop's effect.
     # On the rigid formulation's Jacobian: with the elastic contact, the Hertz stiffness at flange
-    # loads (|λ| ≈ 1.6e3 1/s) is as stiff as the 1e9 stop and hides it (the engaged states come
-    # from the elastic run; the rigid model evaluates their first 84 states).
-    p0 = load_parameters().replace(**{"contact.formulation": "rigid"})
+    # loads (|λ| ≈ 1.6e3 1/s) is as stiff as the 1e9 stop and hides it.
     out = []
     for kc in (1e7, 1e8, 1e9):
-        m = WagonModel(p0.replace(**{"primary.impact_stiffness": kc}))
-        out.append(S.rk4_step_limit(m, engaged_states[:, :m.n_state], 33.0))
+        m = WagonModel(rigid_params.replace(**{"primary.impact_stiffness": kc}))
+        out.append(S.rk4_step_limit(m, engaged_states, 33.0))
     dt = np.array([o[0] for o in out])
     rho_mech = np.array([o[2] for o in out])
     assert np.all(np.diff(rho_mech) >= -1e-9 * rho_mech[:-1])          # never less stiff
@@ -121,6 +136,10 @@ def test_step_limit_decreases_with_kclear(engaged_states):
     # 1e9: the stop mode dominates, at the size of the estimate above (1.6e3 1/s, a lumped mass)
     assert rho_mech[2] > 0.8 * math.sqrt(4 * 1e9 / 1.5e3) and rho_mech[2] > 1.3 * rho_mech[0]
     assert dt[2] < dt[0]
+    # the wagon is mirror-symmetric: a state and its mirror image are equally stiff
+    m = WagonModel(rigid_params.replace(**{"primary.impact_stiffness": 1e9}))
+    mirrored = [S.rk4_step_limit(m, engaged_states[k], 33.0)[2] for k in range(4)]
+    assert mirrored[0] == pytest.approx(mirrored[1], rel=1e-6) and mirrored[2] == pytest.approx(mirrored[3], rel=1e-6)
 
 
 def test_impact_stiffness_study_short_run():
