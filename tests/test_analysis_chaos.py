@@ -5,9 +5,11 @@ import numpy as np
 import pytest
 
 from railhunt.dynamics.chaos import (classify_motion, count_distinct_points, largest_lyapunov,
-                                     lyapunov_rk4, poincare_section, rk4_step)
+                                     lyapunov_dopri5, lyapunov_rk4, poincare_section, rk4_step)
 from railhunt.dynamics.systems import (double_hopf_rhs, hopf_snlc_cycle_radius, hopf_snlc_rhs,
                                        lorenz_rhs, rk4_fixed)
+from railhunt.dynamics.systems_periodic import IMPACT_VAN_DER_POL, impact_van_der_pol_rhs
+from railhunt.solver import integrate
 
 LORENZ = (10.0, 28.0, 8.0 / 3.0)
 OMEGA = 2 * math.pi
@@ -161,3 +163,67 @@ def test_compiled_benettin_equals_the_generic_estimator(lorenz_lyapunov):
     c = largest_lyapunov(rk4_step(hopf_snlc_rhs, args), [1.0, 0.0], dt=DT, t_total=20.0)
     assert a.exponent == pytest.approx(b.exponent, rel=1e-12)
     assert a.exponent == pytest.approx(c.exponent, rel=1e-12)
+
+
+def test_error_controlled_estimate_of_lorenz():
+    # lyapunov_dopri5 is the same estimator with another integrator: Sprott's 0.9056 (see
+    # test_lorenz_largest_lyapunov_exponent) within the same ±0.1 (≈ 3 standard errors of 200 time units).
+    res = lyapunov_dopri5(lorenz_rhs, [1.0, 1.0, 1.0], LORENZ, interval=0.05, t_total=200.0, d0=1e-8,
+                          rtol=1e-9, atol=1e-12)
+    assert res.status == "ok", res.message
+    assert res.exponent == pytest.approx(0.9056, abs=0.1)
+
+
+@pytest.fixture(scope="module")
+def impact_cycle():
+    """A state on the impact Van der Pol limit cycle (200 time units from (0.5, 0)), for c = 20 and 0."""
+    out = {}
+    for c in (IMPACT_VAN_DER_POL[3], 0.0):
+        args = IMPACT_VAN_DER_POL[:3] + (c,)
+        r = integrate(impact_van_der_pol_rhs, np.array([0.5, 0.0]), (0.0, 200.0), method="dopri5", rtol=1e-10,
+                      atol=1e-12, args=args)
+        assert r.status == "ok" and r.x[-1, 0] < IMPACT_VAN_DER_POL[1]
+        out[c] = (r.x[-1], args)
+    return out
+
+
+def test_fixed_step_misses_the_saltation_of_a_jumping_contact_force(impact_cycle):
+    # A stable limit cycle with one impact per period: λ_max = 0 exactly (autonomous). With the
+    # Kelvin–Voigt damper the contact force jumps by c·v when the contact closes, and a fixed step
+    # with a separation (1e-6) far below the distance travelled per step (v·dt ≥ 1e-3) does not see
+    # the saltation of that jump: RK4 gives the same wrong value, +0.38 (measured), at every step
+    # from 1e-2 to 1e-3 — a step study does not reveal it. The error-controlled estimate resolves
+    # each trajectory's impact and gives 0 within the O(1/T) bias of 400 time units (|λ| < 0.05).
+    x0, args = impact_cycle[IMPACT_VAN_DER_POL[3]]
+    fixed = [lyapunov_rk4(impact_van_der_pol_rhs, x0, args, dt=dt, t_total=400.0, d0=1e-6,
+                          renormalise_every=int(round(0.01 / dt))).exponent for dt in (1e-2, 1e-3)]
+    assert min(fixed) > 0.2 and abs(fixed[0] - fixed[1]) < 0.05
+    ctrl = lyapunov_dopri5(impact_van_der_pol_rhs, x0, args, interval=0.05, t_total=400.0, d0=1e-6,
+                           rtol=1e-9, atol=1e-12)
+    assert ctrl.status == "ok", ctrl.message
+    assert abs(ctrl.exponent) < 0.05, ctrl.message
+    classes = [classify_motion(1.0, lam, np.zeros((40, 1)), amplitude_tol=1e-3, lyapunov_tol=0.1).label
+               for lam in (fixed[0], ctrl.exponent)]
+    assert classes == ["chaotic", "periodic"]
+
+
+def test_fixed_step_is_right_when_the_contact_force_is_continuous(impact_cycle):
+    # Without the damper the force k·(x − gap)^1.5 is continuous (saltation = identity): fixed step
+    # and error control agree on λ_max = 0.
+    x0, args = impact_cycle[0.0]
+    fixed = lyapunov_rk4(impact_van_der_pol_rhs, x0, args, dt=1e-3, t_total=400.0, d0=1e-6, renormalise_every=10)
+    ctrl = lyapunov_dopri5(impact_van_der_pol_rhs, x0, args, interval=0.05, t_total=400.0, d0=1e-6,
+                           rtol=1e-9, atol=1e-12)
+    assert abs(fixed.exponent) < 0.05 and abs(ctrl.exponent) < 0.05
+
+
+def test_error_controlled_estimate_reports_a_stop():
+    # a state that runs off to infinity in finite time: x' = x², from x = 1 (blow-up at t = 1)
+    import numba
+
+    @numba.njit
+    def blowup(t, x, dxdt, args):
+        dxdt[0] = x[0] * x[0]
+
+    res = lyapunov_dopri5(blowup, [1.0], (), interval=0.1, t_total=2.0, d0=1e-8)
+    assert res.status == "diverged" and "diverged" in res.message

@@ -49,13 +49,12 @@ def test_stationary_at_10_m_s(model):
     assert r.label == "stationary", r.message
 
 
-def test_hunting_at_40_m_s_returns_with_its_period(motion30):
+def test_hunting_at_40_m_s_is_periodic(motion30):
     # At 40 m/s the wagon hunts in flange contact (elastic contact, the default). The hunting motion
-    # is periodic at its own scale: successive section crossings are one hunting period apart to
-    # 1e-3 and the section points lie within 0.1 mm of each other. The finite-size Lyapunov
-    # estimate of this cycle is, however, 7-25 1/s (at every speed with flange contact, 28-55 m/s),
-    # where the rigid model's cycles gave 0.05-0.1 1/s: a disagreement with the seed (chaos only
-    # around 42 and after 52 m/s) left open in issue 7 and reported by the label, not asserted here.
+    # is periodic: successive section crossings are one hunting period apart to 1e-3, the section
+    # points lie within 0.1 mm of each other, and the error-controlled Lyapunov estimate is 0
+    # within its error (measured +0.05 ± 0.06 1/s over 30 s; fixed-step RK4 at the seed's 5e-5 s
+    # gives 7-8 1/s here, an artefact of the contact's force jump, test_rk4_exponent_of_the_flange_cycle).
     r = motion30
     assert r.status == "ok", r.message
     d = np.diff(r.section_times)
@@ -67,7 +66,23 @@ def test_hunting_at_40_m_s_returns_with_its_period(motion30):
     # resolution of 4 s of data (0.25 Hz)
     f = dominant_frequency(r.t, r.series[:, 1], min_frequency_hz=0.2).frequency_hz
     assert f == pytest.approx(r.frequency_hz, abs=0.25)
-    assert r.label in ("periodic", "chaotic", "quasi-periodic")
+    assert r.label == "periodic", r.message
+    assert abs(r.lyapunov_exponent) < max(LYAPUNOV_TOL, 3 * r.lyapunov_standard_error), r.message
+
+
+def test_rk4_exponent_of_the_flange_cycle(model, cycle_state):
+    # The same cycle with the Benettin trajectories on the seed's fixed RK4 step: the normal force
+    # N = C δ^1.5 + c δ̇ jumps when a flange contact closes, and a fixed step whose travel (~5 µm)
+    # is as large as the separation misses that jump's saltation (railhunt.dynamics.chaos). The
+    # estimate is then far above the threshold, and it falls as the step is refined (measured over
+    # 20 s: 8.3, 6.3, 3.4 1/s at 5e-5, 2.5e-5, 1e-5 s), where the error-controlled one is 0.
+    kw = dict(x0=cycle_state, duration=3.0, transient=1.0, lyapunov_time=4.0, lyapunov_align=1.0)
+    rk4 = motion_at_speed(40.0, model=model, lyapunov_method="rk4", **kw)
+    ctrl = motion_at_speed(40.0, model=model, **kw)
+    assert rk4.lyapunov_exponent > 10 * LYAPUNOV_TOL and rk4.label == "chaotic", rk4.message
+    assert ctrl.lyapunov_exponent < rk4.lyapunov_exponent - 3 * math.hypot(rk4.lyapunov_standard_error,
+                                                                         ctrl.lyapunov_standard_error)
+    assert abs(ctrl.lyapunov_exponent) < max(LYAPUNOV_TOL, 3 * ctrl.lyapunov_standard_error), ctrl.message
 
 
 def test_motion_result_outputs(motion30):
@@ -137,19 +152,30 @@ def test_bad_inputs(model):
 
 # --- slow: the report's settings ---------------------------------------------------------------------
 @pytest.mark.slow
-def test_limit_cycle_at_30_m_s_default_settings(model):
+def test_limit_cycle_at_40_m_s_default_settings(model):
     # The default analysis (30 s from the perturbed equilibrium, λ over 30 s after 5 s alignment).
     r = motion_at_speed(40.0, model=model)
     assert r.label == "periodic", r.message
-    assert abs(r.lyapunov_exponent) < LYAPUNOV_TOL, r.message
+    assert abs(r.lyapunov_exponent) < max(LYAPUNOV_TOL, 3 * r.lyapunov_standard_error), r.message
+
+
+@pytest.mark.slow
+def test_chaotic_hunting_at_50_m_s(model):
+    # At 50 m/s the flange cycle is chaotic at its own scale (measured with the defaults: λ = 2.3 ±
+    # 0.4 1/s, 63 distinct section points of 65, bogie 2 scattered by 1.3 mm at the section; seed
+    # §4.2: chaotic after about 52 m/s): both the Lyapunov exponent and the section say so.
+    r = motion_at_speed(50.0, model=model)
+    assert r.label == "chaotic", r.message
+    assert r.lyapunov_exponent > 3 * r.lyapunov_standard_error
+    assert r.classification.n_distinct > 16
+    assert np.max(np.ptp(r.section_points, axis=0)) > 1e-4
 
 
 @pytest.mark.slow
 def test_lyapunov_independent_of_d0(model, cycle_state):
-    # The argument of wagon_chaos's docstring: above the sub-micrometre scale of the friction
-    # elements' micro-chaos and below the millimetre scale of the non-smooth elements, the
-    # finite-size estimate does not depend on d0 (here 0.1 against 0.01, i.e. 10 µm against 1 µm,
-    # within 3 standard errors or 0.02 1/s).
+    # The argument of wagon_chaos's docstring: below the millimetre scale of the non-smooth
+    # elements the (error-controlled) finite-size estimate does not depend on d0 (here 0.1 against
+    # 0.01, i.e. 10 µm against 1 µm, within 3 standard errors or 0.02 1/s).
     a = motion_at_speed(40.0, model=model, x0=cycle_state, duration=3.0, transient=1.0, lyapunov_time=20.0,
                         d0=0.1)
     b = motion_at_speed(40.0, model=model, x0=cycle_state, duration=3.0, transient=1.0, lyapunov_time=20.0,

@@ -1,8 +1,24 @@
 """Chaos: largest Lyapunov exponent (Benettin), Poincaré sections, classification of motion.
 
 The Lyapunov estimator is generic over an integrator *step function* ``step(t, x, dt) -> x_next``
-(a fixed step of any one-step method): the wagon wrapper passes a step of the railhunt solver;
-:func:`rk4_step` builds one from a right-hand side ``rhs(t, x, dxdt, args)``.
+(a fixed step of any one-step method): :func:`rk4_step` builds one from a right-hand side
+``rhs(t, x, dxdt, args)``; :func:`dopri5_step` one that integrates each interval with the
+error-controlled Dormand–Prince method of the railhunt solver (:func:`lyapunov_dopri5`).
+
+Fixed step or error control
+---------------------------
+For a vector field that *jumps* across a switching surface (e.g. a Kelvin–Voigt contact force
+k δ^1.5 + c δ̇, which jumps by c δ̇ when the contact closes), the separation of two nearby
+trajectories jumps at the event by the saltation (f⁺ − f⁻)·Δt_event (Müller 1995, Chaos, Solitons
+& Fractals 5, 1671–1681), Δt_event being the difference of the two trajectories' event times. A
+fixed step that does not locate the event sees this only when the two trajectories straddle a
+stage point of a step; for a separation smaller than the distance the state travels in one step
+it mostly does not, and the two-trajectory estimate is then the exponent of a linearisation
+without the saltation — not of the flow, and not converging as the step shrinks while the
+separation stays below it (:func:`railhunt.dynamics.systems_periodic.impact_van_der_pol_rhs`:
+a stable limit cycle, λ_max = 0, for which fixed-step RK4 gives +0.38 at every step from 1e-2 to
+1e-3). An error-controlled step shrinks at the event until its error is below the tolerance and
+so resolves each trajectory's own event time.
 """
 from __future__ import annotations
 
@@ -14,7 +30,7 @@ import numpy as np
 
 from railhunt.errors import RailhuntInputError
 
-__all__ = ["rk4_step", "largest_lyapunov", "lyapunov_rk4", "LyapunovResult", "poincare_section",
+__all__ = ["rk4_step", "dopri5_step", "largest_lyapunov", "lyapunov_rk4", "lyapunov_dopri5", "LyapunovResult", "poincare_section",
            "PoincareSection", "count_distinct_points", "classify_motion", "MotionClass"]
 
 
@@ -46,6 +62,41 @@ def rk4_step(rhs: Callable, args=()):
         rhs(t + dt, x + dt * k3, k4, args)
         return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
+    return step
+
+
+def dopri5_step(rhs, args=(), *, rtol: float = 1e-8, atol: float = 1e-11, check=None):
+    """A step function that integrates each interval with error-controlled Dormand–Prince 5(4).
+
+    Parameters
+    ----------
+    rhs : numba dispatcher
+        Right-hand side ``rhs(t, x, dxdt, args)`` (solver contract, :mod:`railhunt.solver`).
+    args : tuple
+        Passed to ``rhs`` and ``check``.
+    rtol, atol : float
+        Tolerances [-], [state units]. They must resolve the switching events of a non-smooth
+        model at the separation of the Lyapunov estimate (module docstring).
+    check : numba dispatcher, optional
+        ``check(t, x, args) -> int``, the model's stop test.
+
+    Returns
+    -------
+    callable
+        ``step(t, x, dt) -> x_next`` over one interval ``dt`` (any number of internal steps); a run
+        that fails (the check stops it, a non-finite state) returns NaN and keeps the solver's
+        message in ``step.message``.
+    """
+    from railhunt.solver import integrate
+
+    def step(t, x, dt):
+        r = integrate(rhs, x, (t, t + dt), method="dopri5", rtol=rtol, atol=atol, args=args, check=check)
+        if r.status != "ok":
+            step.message = r.message
+            return np.full(x.shape[0], np.nan)
+        return r.x[-1].copy()
+
+    step.message = ""
     return step
 
 
@@ -313,6 +364,43 @@ def lyapunov_rk4(rhs, x0, args=(), *, dt: float, t_total: float, t_transient: fl
         message = f"diverged: non-finite state or zero separation at t = {t_stop:.6g} s"
     return _summarise(np.asarray(logs), np.asarray(times), np.asarray(xf),
                       dt * renormalise_every, n_batches, status, message)
+
+
+def lyapunov_dopri5(rhs, x0, args=(), *, interval: float, t_total: float, t0: float = 0.0, d0: float = 1e-8,
+                    rtol: float = 1e-8, atol: float = 1e-11, scale=None, direction=None, n_batches: int = 10,
+                    check=None) -> LyapunovResult:
+    """Largest Lyapunov exponent by Benettin's method, each interval integrated with error control.
+
+    The estimator of :func:`largest_lyapunov` with both trajectories integrated by the solver's
+    Dormand–Prince 5(4) (:func:`dopri5_step`) from one renormalisation to the next: for a model
+    whose forces jump at switching events (module docstring), where fixed-step RK4 estimates the
+    exponent of a linearisation without the saltation.
+
+    Parameters
+    ----------
+    rhs : numba dispatcher
+        ``rhs(t, x, dxdt, args)``.
+    x0, args, t_total, t0, d0, scale, direction, n_batches
+        As for :func:`largest_lyapunov`.
+    interval : float
+        Time between renormalisations [s]; the growth exp(λ·interval) must stay in the linear
+        range.
+    rtol, atol : float
+        Tolerances [-], [state units].
+    check : numba dispatcher, optional
+        The model's stop test; a stop ends the estimate with status "diverged" and the solver's
+        message.
+
+    Returns
+    -------
+    LyapunovResult
+    """
+    step = dopri5_step(rhs, tuple(args), rtol=rtol, atol=atol, check=check)
+    res = largest_lyapunov(step, x0, dt=interval, t_total=t_total, t0=t0, d0=d0, renormalise_every=1,
+                           scale=scale, direction=direction, n_batches=n_batches)
+    if res.status != "ok" and step.message:
+        res.message = f"{res.message} ({step.message})"
+    return res
 
 
 @dataclass

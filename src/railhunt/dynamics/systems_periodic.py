@@ -15,6 +15,11 @@ Systems
 * :func:`cubic_wheelset_rhs` — the Wickens wheelset on lateral and yaw springs with a cubic
   flange spring k3·y³: a Hopf bifurcation at the linear critical speed and a branch of hunting
   cycles.
+* :func:`impact_van_der_pol_rhs` — Van der Pol with a one-sided Kelvin–Voigt stop (a "flange"
+  of Hertz stiffness and viscous damping): a stable limit cycle with impacts, λ_max = 0, whose
+  force jumps when the contact closes. No Jacobian: the variational equations of a jumping
+  vector field need the saltation at each impact (it is the test case of
+  :mod:`railhunt.dynamics.chaos` for the Lyapunov estimate of non-smooth models).
 """
 from __future__ import annotations
 
@@ -221,3 +226,45 @@ def cubic_wheelset_jac(t, x, jm, args):
 
 
 CUBIC_WHEELSET_STATES = (("y", "m"), ("yaw", "rad"), ("y_rate", "m/s"), ("yaw_rate", "rad/s"))
+
+
+# ---------------------------------------------------------------------------------------------
+# Van der Pol against a one-sided Kelvin–Voigt stop
+# ---------------------------------------------------------------------------------------------
+#: Default (μ [-], gap [-], k [-], c [-]) of :func:`impact_van_der_pol_rhs`: the free cycle's
+#: amplitude is 2, so the stop at 1.2 is hit once per period.
+IMPACT_VAN_DER_POL = (1.0, 1.2, 1.0e4, 20.0)
+
+
+@numba.njit(cache=True)
+def impact_van_der_pol_rhs(t, x, dxdt, args):
+    """Van der Pol oscillator against a one-sided Kelvin–Voigt stop.
+
+    Parameters
+    ----------
+    t : float
+        Time [-].
+    x : ndarray (2,)
+        (x, v) [-].
+    dxdt : ndarray (2,)
+        Output.
+    args : tuple (mu, gap, k, c)
+        μ > 0 [-]; the stop's position [-], stiffness [-] and viscous damping [-].
+
+    Notes
+    -----
+    x'' − μ(1 − x²)x' + x + F = 0 with F = max(0, k (x − gap)^1.5 + c x') for x > gap, else 0:
+    Hertz with a viscous part, as the wagon's elastic wheel–rail contact (docs/equations.md §W7).
+    F jumps from 0 to c·x' when the contact closes (x = gap, x' > 0); with c = 0 it is continuous.
+    The motion settles on a limit cycle that hits the stop once per period; being autonomous, its
+    largest Lyapunov exponent is 0 (the direction along the orbit).
+    """
+    mu, gap, k, c = args[0], args[1], args[2], args[3]
+    f = 0.0
+    pen = x[0] - gap
+    if pen > 0.0:
+        f = k * pen * math.sqrt(pen) + c * x[1]
+        if f < 0.0:             # the damper cannot pull the mass onto the stop
+            f = 0.0
+    dxdt[0] = x[1]
+    dxdt[1] = mu * (1.0 - x[0] * x[0]) * x[1] - x[0] - f

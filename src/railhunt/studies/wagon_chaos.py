@@ -7,50 +7,65 @@ about 56.3 m/s with a time step of 5.0E-5 sec ... Chaotic behaviour appears arou
 
 * :func:`motion_at_speed` — one constant-speed run with the seed's integrator (classical RK4 at
   5e-5 s, friction states integrated with their rates, seed eq. (6)); a Poincaré section of the
-  motion after the transient; the largest Lyapunov exponent of the full 84-state system by
-  Benettin's two-trajectory method started on the attractor; and the class (stationary, periodic,
-  quasi-periodic, chaotic) from :func:`railhunt.dynamics.chaos.classify_motion`.
+  motion after the transient; the largest Lyapunov exponent of the full system (84 states rigid,
+  100 elastic) by Benettin's two-trajectory method started on the attractor, integrated with
+  error control; and the class (stationary, periodic, quasi-periodic, chaotic) from
+  :func:`railhunt.dynamics.chaos.classify_motion`.
 * :func:`chaos_scan` — that over many speeds on Dask (:func:`railhunt.dynamics.sweep.run_sweep`).
 * :func:`divergence_speed` — for each time step, the lowest speed at which the RK4 run stops.
 
 Non-smooth elements and the Lyapunov estimate
 ---------------------------------------------
 The Kolsch dry-friction rate (seed eq. (6)), dK/dt = C0·ẋ·(1 − ½(sign(ẋK) + 1)|2K/F_D|^m), is
-*continuous* across its switching surface ẋK = 0 (both branches vanish with ẋ), but its Jacobian
-jumps there (stick-loading ↔ unloading); the clearance stops are piecewise linear (continuous
-force, jump of stiffness). For a vector field that is continuous across a switching surface the
-saltation matrix of the variational equations, S = I + (f⁺ − f⁻)nᵀ/(nᵀf⁻) (Müller 1995, "Calculation
-of Lyapunov exponents for dynamic systems with discontinuities", Chaos, Solitons & Fractals 5,
-1671–1681), is the identity: the linearised flow is continuous and needs no jump terms, so
-Benettin's method (Benettin, Galgani, Giorgilli & Strelcyn 1980, Meccanica 15, 9–20; Parker & Chua,
-"Practical Numerical Algorithms for Chaotic Systems", Springer 1989) applies unchanged.
-What the friction elements do to the separation growth is measured, not assumed. Their stick–slip
-transition (|2K/F_D|^m with m = 10) makes the motion irregular on a sub-micrometre scale: on the
-30 m/s limit cycle the Poincaré points scatter by 0.2 µm after 20 s, at 50–54 m/s by 0.2–1 µm,
-and this "micro-chaos" gives an infinitesimal exponent that depends on the norm and on d0 (at 30 m/s
-−0.13, +0.03 and +0.07 1/s for three weightings of the friction states at d0 = 1e-6, i.e. 1e-10 m;
-+0.2 1/s on the 54 m/s cycle at d0 = 1e-9 in the norm of ``state_scale``), while it saturates
-far below the motion's scale. The classification is about the hunting motion, so the exponent is a
-*finite-size* one (Aurell, Boffetta, Crisanti, Paladin & Vulpiani 1997, "Predictability in the
-large: an extension of the concept of Lyapunov exponent", J. Phys. A 30, 1–26): the separation is
-renormalised to d0 = 0.05 in the norm of :func:`lyapunov_scale`, 5 µm in the coordinates — the
-resolution at which the Poincaré points are counted (``point_tol`` = 1e-3 of a ~5 mm amplitude),
-large against the micro-chaos and small against the millimetre scales of the non-smooth elements
-(flange, clearance stops, the stick displacement F_D/C_h ≈ 2 mm of the primary friction). Measured
-(12 s after 2 s of alignment): 30 m/s −0.011 ± 0.015 (d0 = 0.1) and −0.013 ± 0.037 (d0 = 0.01);
-54 m/s +0.02 ± 0.06 (0.1); 50 m/s +0.23 ± 0.03 (0.1) and +0.24 ± 0.04 (0.01).
+*continuous* across its switching surface ẋK = 0, and the clearance stops are piecewise linear
+(continuous force); for a vector field that is continuous across a switching surface the
+saltation matrix of the variational equations, S = I + (f⁺ − f⁻)nᵀ/(nᵀf⁻) (Müller 1995,
+"Calculation of Lyapunov exponents for dynamic systems with discontinuities", Chaos, Solitons &
+Fractals 5, 1671–1681), is the identity. The elastic wheel–rail contact is not continuous: its
+normal force N = max(0, C δ^1.5 + c δ̇) (docs/equations.md §W7) jumps by c·δ̇ when a contact
+closes — at the flange root and the flange, where the gap closes with the lateral motion
+(dg/dy ≈ 0.17 and 0.9 in the table, ẏ up to ~0.1 m/s), by up to a few kN. Two trajectories a
+separation d apart close it at times ~d/δ̇ apart, and their separation jumps by the saltation.
+Fixed-step RK4 does not locate the event: at the seed's 5e-5 s the state moves ~5 µm per step,
+as much as the Benettin separation, so the two trajectories mostly meet the jump within the same
+step and the two-trajectory estimate misses the saltation (:mod:`railhunt.dynamics.chaos`, with
+the impact Van der Pol oscillator as a reference: a stable cycle for which fixed-step RK4 gives
++0.38 at every step). Measured on the elastic 40 m/s flange cycle (start: 15 s "rk4_split" + 5 s
+RK4 from the 5 mm perturbation; d0 = 0.05; 20 s after 2 s alignment): RK4 gives λ = 8.3 ± 0.4
+1/s at 5e-5 s, 6.3 ± 0.3 at 2.5e-5 s, 3.4 ± 0.4 at 1e-5 s and 1.7 ± 0.5 at 5e-6 s — falling with
+the step, never converged — at every d0 from 0.005 to 0.5 and every renormalisation interval
+from 1 step to 100 ms; Dormand–Prince with error control (rtol 1e-8) gives 0.06 ± 0.17 1/s. Two
+trajectories 0.04 µm apart in the lateral coordinates stay within 0.16 µm of each other over
+10 s with Dormand–Prince (rtol 1e-8) and separate to 30 µm with RK4 at 5e-5 s (1.6 µm at
+5e-6 s): the model's cycle is stable, the sensitivity belongs to the discretisation. It stays
+small against the motion (the RK4 run's Poincaré points scatter by 8 µm in wheelset 1's y, 1.2e-3
+of the 6.4 mm amplitude), which is why the section looked periodic while λ said chaos.
+
+So the Lyapunov run integrates the reference and the companion trajectory with error control
+(:func:`~railhunt.dynamics.chaos.lyapunov_dopri5`, rtol :data:`LYAPUNOV_RTOL`, renormalised
+every :data:`LYAPUNOV_INTERVAL`); ``lyapunov_method="rk4"`` keeps the seed's integrator for
+comparison. The motion itself (the run and its Poincaré section) is still integrated with RK4 at
+the seed's step, whose cycle agrees with the fine-step and error-controlled ones at the motion's
+scale.
+
+The separation is d0 = 0.05 in the norm of :func:`lyapunov_scale`, 5 µm in the coordinates — the
+resolution at which the Poincaré points are counted (``point_tol`` = 1e-3 of a ~5 mm amplitude)
+and small against the millimetre scales of the non-smooth elements (flange, clearance stops, the
+stick displacement F_D/C_h ≈ 2 mm of the primary friction), so a finite-size exponent (Aurell,
+Boffetta, Crisanti, Paladin & Vulpiani 1997, J. Phys. A 30, 1–26) at the scale of the
+classification; on the 40 m/s cycle d0 = 0.005 gave the same (0.13 ± 0.28 1/s over 5 s).
 The norm (:func:`lyapunov_scale`) weights 0.1 mm (mrad) of a coordinate like 1 mm/s (mrad/s) of a
 rate and 1 kN (kN m) of a friction state: with ``state_scale`` (1 N) the friction states dominate
 the norm, and an element that creeps towards saturation in steady slip, whose rate decays
-algebraically, then shows up as a slow spurious contraction (−0.1 1/s on the 30 m/s cycle).
+algebraically, then shows up as a slow spurious contraction.
 
-The renormalisation interval (20 steps = 1 ms at 5e-5 s) keeps the growth between
-renormalisations below exp(λ·1 ms) ≈ 1.01 for λ up to 10 1/s, inside the linear range.
-The initial separation direction is not the most unstable one; its misalignment c biases the
-estimate by ln(c)/T. It starts as the flow direction plus a generic one (:func:`_start_direction`),
-and the first ``lyapunov_align`` seconds of renormalisations are discarded (the separation aligns
-with the most unstable direction at the rate of the gap between the two largest exponents); λ is
-the mean log-growth after it, over whole periods of the section (:func:`_aligned_estimate`).
+The renormalisation interval (10 ms) keeps the growth between renormalisations below
+exp(λ·10 ms) ≈ 1.1 for λ up to 10 1/s; 2 ms gave the same estimate. The initial separation
+direction is not the most unstable one; its misalignment c biases the estimate by ln(c)/T. It
+starts as the flow direction plus a generic one (:func:`_start_direction`), and the first
+``lyapunov_align`` seconds of renormalisations are discarded (the separation aligns with the most
+unstable direction at the rate of the gap between the two largest exponents); λ is the mean
+log-growth after it, over whole periods of the section (:func:`_aligned_estimate`).
 """
 from __future__ import annotations
 
@@ -62,8 +77,8 @@ from pathlib import Path
 
 import numpy as np
 
-from railhunt.dynamics.chaos import (LyapunovResult, MotionClass, classify_motion, lyapunov_rk4,
-                                     poincare_section)
+from railhunt.dynamics.chaos import (LyapunovResult, MotionClass, classify_motion, lyapunov_dopri5,
+                                     lyapunov_rk4, poincare_section)
 from railhunt.studies.hunting import _params_json, model_from_json
 from railhunt.studies.simulate import SimulationResult, simulate, positive_values
 from railhunt.errors import RailhuntInputError
@@ -81,8 +96,14 @@ MOTION_CLASSES = ("stationary", "periodic", "quasi-periodic", "chaotic", "uncert
 #: Separation of the Benettin trajectories in the norm of :func:`lyapunov_scale` [-]: 5 µm in the
 #: coordinates, a finite-size exponent (module docstring).
 LYAPUNOV_D0 = 0.05
-#: RK4 steps between renormalisations.
+#: RK4 steps between renormalisations (``lyapunov_method="rk4"``).
 LYAPUNOV_RENORMALISE = 20
+#: Relative tolerance of the error-controlled Lyapunov run [-] (measured on the 40 m/s flange cycle:
+#: 1e-6 does not resolve the contact events at the separation d0 and gives +4.7 1/s; 1e-7, 1e-8 and
+#: 1e-9 give −0.06, +0.02 and +0.03 ± 0.2 1/s over 5 s).
+LYAPUNOV_RTOL = 1e-8
+#: Time between renormalisations of the error-controlled run [s] (2 ms gave the same estimate).
+LYAPUNOV_INTERVAL = 0.01
 #: Largest number of Poincaré points kept per speed in a scan.
 MAX_SECTION_POINTS = 400
 #: Half peak-to-peak motion below which a run is stationary [m]: the hunting threshold of
@@ -264,7 +285,9 @@ def motion_at_speed(speed: float, params: WagonParameters | str | Path | None = 
                     coordinate: str = "bogie2_y", section: str = "wheelset1_y_rate",
                     section_value: float = 0.0, section_direction: int = -1, perturb_y: float = 0.005,
                     output_interval: float = 1e-3, d0: float = LYAPUNOV_D0,
-                    renormalise_every: int = LYAPUNOV_RENORMALISE, amplitude_tol: float = AMPLITUDE_TOL,
+                    renormalise_every: int = LYAPUNOV_RENORMALISE, lyapunov_method: str = "dopri5",
+                    lyapunov_rtol: float = LYAPUNOV_RTOL, lyapunov_interval: float = LYAPUNOV_INTERVAL,
+                    amplitude_tol: float = AMPLITUDE_TOL,
                     lyapunov_tol: float = LYAPUNOV_TOL, point_tol: float = 1e-3, x0=None,
                     keep_simulation: bool = True) -> MotionResult:
     """Classify the wagon's motion at a constant speed (seed §4.2).
@@ -302,9 +325,20 @@ def motion_at_speed(speed: float, params: WagonParameters | str | Path | None = 
     output_interval : float
         Sampling of the run [s]; the section is interpolated linearly between samples, with an
         error ≤ Δt²/8·|ÿ| ≈ 2e-7 m for 5 mm at 3 Hz and 1 ms (below ``point_tol``·amplitude).
-    d0, renormalise_every
-        Benettin separation [-] in the norm of :func:`lyapunov_scale` and RK4 steps between
-        renormalisations (module docstring).
+    d0 : float
+        Benettin separation [-] in the norm of :func:`lyapunov_scale` (module docstring).
+    lyapunov_method : {"dopri5", "rk4"}
+        Integrator of the two Benettin trajectories: "dopri5" (error-controlled, ``lyapunov_rtol``,
+        renormalised every ``lyapunov_interval`` [s]; resolves the contact's switching events,
+        module docstring) or "rk4" (the seed's fixed step ``dt``, renormalised every
+        ``renormalise_every`` steps: the exponent of that discretisation, which for the elastic
+        contact is not the model's).
+    lyapunov_rtol : float
+        Relative tolerance of "dopri5" [-] (absolute: 1e-3 × it, in state units).
+    lyapunov_interval : float
+        Time between renormalisations with "dopri5" [s].
+    renormalise_every : int
+        RK4 steps between renormalisations with "rk4".
     amplitude_tol : float
         Below this half peak-to-peak motion the wagon is stationary [m].
     lyapunov_tol : float
@@ -323,9 +357,10 @@ def motion_at_speed(speed: float, params: WagonParameters | str | Path | None = 
     Notes
     -----
     The Lyapunov run starts from the run's final state (on the attractor after ``duration``) and
-    integrates the reference and a companion trajectory with classical RK4 at ``dt`` with the
-    friction states as rate states (seed eq. (6)), the same equations as ``simulate(method="rk4")``.
-    It does not check for derailment; when it becomes non-finite its status is "diverged".
+    integrates the reference and a companion trajectory of the same equations as
+    ``simulate(method="rk4")`` (friction states as rate states, seed eq. (6)), by default with
+    error control. A derailment or a non-finite state ends it with status "diverged" ("rk4" does not
+    check for derailment).
     """
     wall0 = time.perf_counter()
     speed = float(speed)
@@ -335,6 +370,8 @@ def motion_at_speed(speed: float, params: WagonParameters | str | Path | None = 
         raise RailhuntInputError(f"transient must be in [0, duration) [s], got {transient!r}")
     if lyapunov_time < 0 or lyapunov_align < 0:
         raise RailhuntInputError("lyapunov_time and lyapunov_align must be >= 0 [s]")
+    if lyapunov_method not in ("dopri5", "rk4"):
+        raise RailhuntInputError(f"lyapunov_method must be 'dopri5' or 'rk4', not {lyapunov_method!r}")
     i_sec = _state_index(section, "section")
     rec = [coordinate] if coordinate == "wheelset1_y" else ["wheelset1_y", coordinate]
     i_rec = [_state_index(n, "coordinate") for n in rec]
@@ -345,7 +382,8 @@ def motion_at_speed(speed: float, params: WagonParameters | str | Path | None = 
     options = dict(duration=duration, transient=transient, dt=dt, lyapunov_time=lyapunov_time,
                    lyapunov_align=lyapunov_align, section=section, section_value=section_value,
                    section_direction=section_direction, coordinate=coordinate, d0=d0,
-                   renormalise_every=renormalise_every, perturb_y=perturb_y, output_interval=output_interval)
+                   renormalise_every=renormalise_every, lyapunov_method=lyapunov_method, lyapunov_rtol=lyapunov_rtol,
+                   lyapunov_interval=lyapunov_interval, perturb_y=perturb_y, output_interval=output_interval)
     sim = simulate(model=model, speed=speed, duration=duration, method="rk4", dt=dt, perturb_y=perturb_y,
                    output_interval=output_interval, x0=x0)
     w = sim.t >= transient
@@ -369,9 +407,16 @@ def motion_at_speed(speed: float, params: WagonParameters | str | Path | None = 
         args = model.args([0.0], [speed])
         x_start = np.ascontiguousarray(sim.states[-1])
         scale = lyapunov_scale(model.formulation)
-        lyap = lyapunov_rk4(K.wagon_rhs, x_start, args, dt=dt, t_total=lyapunov_align + lyapunov_time,
-                            t0=float(sim.t[-1]), d0=d0, renormalise_every=renormalise_every, scale=scale,
-                            direction=_start_direction(x_start, args, scale, float(sim.t[-1])))
+        direction = _start_direction(x_start, args, scale, float(sim.t[-1]))
+        if lyapunov_method == "dopri5":
+            lyap = lyapunov_dopri5(K.wagon_rhs, x_start, args, interval=lyapunov_interval,
+                                   t_total=lyapunov_align + lyapunov_time, t0=float(sim.t[-1]), d0=d0,
+                                   rtol=lyapunov_rtol, atol=1e-3 * lyapunov_rtol, scale=scale, direction=direction,
+                                   check=K.wagon_check)
+        else:
+            lyap = lyapunov_rk4(K.wagon_rhs, x_start, args, dt=dt, t_total=lyapunov_align + lyapunov_time,
+                                t0=float(sim.t[-1]), d0=d0, renormalise_every=renormalise_every, scale=scale,
+                                direction=direction)
         if lyap.status == "ok":
             lam, se = _aligned_estimate(lyap, lyapunov_align, 1.0 / freq if freq > 0 else math.nan)
     if lyap is not None and lyap.status != "ok":
