@@ -160,3 +160,38 @@ def plot_impact_stiffness(result, kind: str = "loops", wheelsets=(2, 4), side: s
         legend(ax)
         return fig
     raise KeyError(f"unknown kind {kind!r}; choose loops, lateral, amplitudes, critical or step")
+
+
+def plot_formulation_comparison(result, bodies=("wheelset1", "bogie2")):
+    """Lateral motion of both contact formulations at one speed, over the compared window.
+
+    Parameters
+    ----------
+    result : railhunt.studies.formulations.FormulationComparison
+    bodies : sequence of str
+        Bodies drawn, one panel each.
+    """
+    ds = result.dataset
+    fig, axes = plt.subplots(len(bodies), 1, figsize=(7.5, 2.2 + 1.8 * len(bodies)), sharex=True, squeeze=False)
+    t = ds["time"].values
+    for ax, body in zip(axes[:, 0], bodies):
+        for form, style in (("rigid", "-"), ("elastic", "--")):
+            y = ds["lateral"].sel(formulation=form, body=body).values
+            f = float(ds["frequency_hz"].sel(formulation=form).values)
+            lab = f"{form}" + (f", {f:.2f} Hz" if np.isfinite(f) else "")
+            ax.plot(t, 1e3 * y, style, lw=1.2, color=BODY_STYLE.get(body, "k"), alpha=1.0 if form == "rigid" else 0.8,
+                    label=lab)
+        yf = 1e3 * ds.attrs["flange_contact_onset_m"]
+        if body.startswith("wheelset") and np.isfinite(yf):
+            lim = max(1.2 * float(np.nanmax(np.abs(1e3 * ds["lateral"].sel(body=body).values), initial=0.0)), 1e-3)
+            if yf < 2 * lim:
+                for s in (1, -1):
+                    ax.axhline(s * yf, color="0.5", lw=0.8, ls=":")
+                ax.text(t[0] if t.size else 0.0, yf, " flange contact", fontsize=MIN_FONT, va="bottom", color="0.4")
+        ax.set_ylabel(f"{body_name(body)}\nlateral [mm]")
+        ax.grid(alpha=0.3)
+        legend(ax, loc="upper right")
+    axes[-1, 0].set_xlabel("time in the compared window [s]")
+    fig.suptitle(f"Rigid and elastic contact at {speed_g(result.speed)}", fontsize=9)
+    fig.tight_layout()
+    return fig

@@ -111,9 +111,9 @@ MAX_SECTION_POINTS = 400
 AMPLITUDE_TOL = 1e-4
 #: λ_max above which (and above 3 standard errors) a motion is chaotic [1/s]. On a periodic or
 #: quasi-periodic attractor λ_max = 0; the finite-size estimate over T = 30 s deviates by O(1/T)
-#: ≈ 0.03 1/s plus its fluctuation. 0.1 1/s is an e-fold in 10 s (~30 hunting periods). Doubt:
-#: measured on the default wagon's cycles (one Poincaré point at 1e-3 resolution), the estimates
-#: were −0.01 … +0.05 1/s at 30 m/s and +0.06 … +0.10 1/s at 42–56 m/s — close to this threshold.
+#: ≈ 0.03 1/s plus its fluctuation. 0.1 1/s is an e-fold in 10 s (~30 hunting periods). Measured
+#: with the defaults on the elastic flange cycles: +0.006 … +0.05 1/s (standard errors 0.01–0.09)
+#: on the periodic ones at 30–42 m/s, +1.4 … +2.5 1/s on the chaotic ones at 46–56 m/s.
 LYAPUNOV_TOL = 0.1
 
 _NAMES = [n for n, _, _ in L.state_table()]
