@@ -1,0 +1,245 @@
+"""The two wheel–rail contact formulations side by side on a hunting cycle below flange contact.
+
+Issue 7 asks that the rigid formulation (the seed's §3: lift and roll follow the lateral
+displacement, normal forces are constraint forces, on the table of the wheelset loaded by its
+static load) and the elastic one (free lift and roll, Hertz points, docs/equations.md §W7) agree,
+below flange contact, on the hunting frequency and amplitude. :func:`compare_formulations` runs
+both from the same perturbation at the same speed and reports, per formulation, the wheelsets'
+and bogies' oscillation, the hunting frequency, the largest wheelset displacement (to show the
+cycle stays below flange contact, :func:`flange_contact_onset`) and their relative differences.
+
+Where the default wagon has such cycles (docs/seed-comparison.md §1): a small cycle just above
+each formulation's linear critical speed (0.2 mm; rigid from 37 m/s, elastic from 40 m/s) and, in
+a narrow speed window below the flange cycle's onset, a cycle of 2.5–4.4 mm (rigid 25.3–26.5 m/s,
+elastic 26.3–27 m/s).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from railhunt.errors import RailhuntInputError
+from railhunt.studies.simulate import BODIES, HUNTING_THRESHOLD, simulate
+from railhunt.text import speed_g
+from railhunt.vehicle import kernel as K
+from railhunt.vehicle.parameters import WagonParameters, load_parameters
+from railhunt.vehicle.wagon import WagonModel
+
+__all__ = ["FORMULATIONS", "FLANGE_ANGLE", "flange_contact_onset", "hunting_frequency", "FormulationComparison",
+           "compare_formulations"]
+
+FORMULATIONS = ("rigid", "elastic")
+#: Contact angle from which a point counts as a flange point [rad]: the tread's points of the
+#: S1002/UIC60 1:40 table have at most 0.13 rad, the flange root's 0.27 rad and more.
+FLANGE_ANGLE = 0.2
+WHEELSETS = tuple(b for b in BODIES if b.startswith("wheelset"))
+BOGIES = ("bogie1", "bogie2")
+
+
+def flange_contact_onset(model: WagonModel) -> float:
+    """The smallest wheelset displacement |y| at which a flange point can carry load [m].
+
+    A point of the model's table (its point slots, docs/equations.md §W7) with a contact angle of
+    at least :data:`FLANGE_ANGLE` whose gap at the rigid pose is within its own Hertz approach at
+    the static wheel load, δ0 = (N0/C)^(2/3) (Johnson, Contact Mechanics §4.2): below this
+    displacement no flange-root or flange point touches the rail in either formulation (the rigid
+    formulation's loaded table starts its flange-root jump there too). Both wheels are searched
+    (each towards its own flange).
+
+    Parameters
+    ----------
+    model : WagonModel
+
+    Returns
+    -------
+    float
+        |y| [m] (inf when no flange point reaches the rail inside the table).
+    """
+    tab = model.tab
+    n = tab.shape[0]
+    y = model.p[K.P_TAB_Y0] + model.p[K.P_TAB_DY] * np.arange(n)
+    n0 = model.p[K.P_N0]
+    onset = math.inf
+    for side, toward in ((0, 1.0), (1, -1.0)):      # the left wheel flanges at y > 0, the right at y < 0
+        for slot in range(2):
+            c = K.T_ELASTIC + (2 * side + slot) * K.T_PER_POINT
+            gap, ang, hertz = tab[:, c + K.T_E_GAP], tab[:, c + K.T_E_ANGLE], tab[:, c + K.T_E_HERTZ]
+            delta0 = (n0 / np.maximum(hertz, 1e-300)) ** (2.0 / 3.0)
+            hit = (toward * y > 0) & (ang >= FLANGE_ANGLE) & (gap <= delta0)
+            if hit.any():
+                onset = min(onset, float(np.min(np.abs(y[hit]))))
+    return onset
+
+
+@dataclass
+class FormulationComparison:
+    """Both contact formulations at one speed from one perturbation.
+
+    Attributes
+    ----------
+    dataset : xarray.Dataset
+        Along ``formulation`` ("rigid", "elastic"): ``wheelset_oscillation`` and
+        ``bogie_oscillation`` [m] (largest half peak-to-peak lateral motion over the last ``last``
+        seconds), ``max_abs_wheelset_y`` [m] over that window, ``frequency_hz`` (of bogie 2's lateral
+        motion, :func:`hunting_frequency`; NaN when stationary), ``hunts`` (1/0), ``status``, ``message``;
+        ``lateral`` (formulation, time, body) [m] over the window; attributes ``speed_m_s``,
+        ``flange_contact_onset_m``.
+    speed : float
+        [m/s]
+    status, message : str
+        "ok" when both runs went through; "stopped" when one stopped (e.g. the rigid formulation
+        unloading a wheel at the flange).
+    """
+
+    dataset: object
+    speed: float
+    status: str = "ok"
+    message: str = ""
+
+    def value(self, name: str, formulation: str) -> float:
+        return float(self.dataset[name].sel(formulation=formulation).values)
+
+    @property
+    def below_flange(self) -> bool:
+        """Both formulations hunt and their wheelsets stay below flange contact."""
+        ds = self.dataset
+        return bool(np.all(ds["hunts"].values == 1)
+                    and np.all(ds["max_abs_wheelset_y"].values < ds.attrs["flange_contact_onset_m"]))
+
+    def relative_difference(self, name: str) -> float:
+        """|elastic − rigid| / rigid of a per-formulation quantity [-]."""
+        a, b = self.value(name, "rigid"), self.value(name, "elastic")
+        return abs(b - a) / abs(a) if a else math.inf
+
+    def to_xarray(self):
+        ds = self.dataset.copy()
+        ds.attrs.update(status=self.status, message=self.message)
+        return ds
+
+    def plot(self, **kwargs):
+        """Lateral motion of wheelset 1 and bogie 2 in both formulations (:mod:`railhunt.plots.studies`)."""
+        from railhunt.plots import studies as plots_studies
+
+        return plots_studies.plot_formulation_comparison(self, **kwargs)
+
+
+def _oscillation(r, bodies, window):
+    return max(float(0.5 * np.ptp(r.lateral(b)[window])) for b in bodies)
+
+
+def hunting_frequency(t, y) -> float:
+    """Mean frequency of an oscillation from its upward crossings of its mean [Hz].
+
+    (number of crossings − 1) / (time from the first to the last), the crossings interpolated
+    linearly (:func:`railhunt.dynamics.chaos.poincare_section`): for a periodic motion this is
+    exact up to the interpolation error, where a spectral peak over a few seconds is resolved
+    only to a fraction of its bin (0.2 Hz for 5 s). NaN with fewer than three crossings.
+    """
+    from railhunt.dynamics.chaos import poincare_section
+
+    y = np.asarray(y, dtype=float)
+    sec = poincare_section(np.asarray(t, dtype=float), y - np.mean(y), coordinate=0, value=0.0, direction=1)
+    if sec.times.size < 3:
+        return math.nan
+    return float((sec.times.size - 1) / (sec.times[-1] - sec.times[0]))
+
+
+def compare_formulations(speed: float, params: WagonParameters | None = None, *, perturb_y: float = 0.005,
+                         duration: float = 40.0, last: float = 10.0, method: str = "rk4_split", dt=None,
+                         starts: dict | None = None, models: dict | None = None) -> FormulationComparison:
+    """Run both contact formulations at one constant speed and compare their hunting.
+
+    Parameters
+    ----------
+    speed : float
+        Vehicle speed [m/s].
+    params : WagonParameters, optional
+        Default: the embedded empty Y25 wagon; ``contact.formulation`` is set per run.
+    perturb_y : float
+        Initial lateral displacement of every wheelset from each formulation's own settled state [m].
+    duration : float
+        Simulated time of each run [s].
+    last : float
+        Window at the end over which the oscillation and frequency are measured [s].
+    method, dt
+        Integrator of :func:`railhunt.studies.simulate.simulate`.
+    starts : dict, optional
+        formulation → initial state (overrides ``perturb_y`` for that formulation).
+    models : dict, optional
+        formulation → prepared :class:`WagonModel` (saves rebuilding the tables).
+
+    Returns
+    -------
+    FormulationComparison
+    """
+    import xarray as xr
+
+    speed = float(speed)
+    if not (math.isfinite(speed) and speed > 0):
+        raise RailhuntInputError(f"speed must be finite and > 0 [m/s], got {speed!r}")
+    if not (0 < last < duration):
+        raise RailhuntInputError(f"the window must be inside the run: 0 < last < duration [s], got {last!r}")
+    base = params or load_parameters()
+    models = dict(models or {})
+    starts = dict(starts or {})
+    rows, series, onset = [], [], math.inf
+    t_ref = None
+    for form in FORMULATIONS:
+        model = models.get(form) or WagonModel(base.replace(**{"contact.formulation": form}))
+        if model.formulation != form:
+            raise RailhuntInputError(f"the model given for {form!r} has the {model.formulation!r} formulation")
+        onset = min(onset, flange_contact_onset(model))
+        r = simulate(model=model, speed=speed, duration=duration, perturb_y=perturb_y, method=method, dt=dt,
+                     x0=starts.get(form))
+        ok = r.status == "ok"
+        w = r.window(last)
+        if ok:
+            ws, bg = _oscillation(r, WHEELSETS, w), _oscillation(r, BOGIES, w)
+            ymax = max(float(np.max(np.abs(r.lateral(b)[w]))) for b in WHEELSETS)
+            hunts = ws > HUNTING_THRESHOLD
+            f = hunting_frequency(r.t[w], r.lateral("bogie2")[w]) if hunts else None
+        else:
+            ws = bg = ymax = math.nan
+            hunts, f = False, None
+        rows.append((form, ws, bg, ymax, math.nan if f is None else f, int(hunts), r.status, r.message))
+        t_w = r.t[w] - r.t[w][0] if ok else None
+        if t_ref is None and t_w is not None:
+            t_ref = t_w
+        series.append(np.column_stack([r.lateral(b)[w] for b in BODIES]) if ok else None)
+    n_t = t_ref.size if t_ref is not None else 0
+    lat = np.full((len(FORMULATIONS), n_t, len(BODIES)), np.nan)
+    for k, s in enumerate(series):
+        if s is not None and n_t:
+            m = min(n_t, s.shape[0])
+            lat[k, :m] = s[:m]
+    col = list(zip(*rows))
+    ds = xr.Dataset(
+        {"wheelset_oscillation": ("formulation", np.array(col[1]), {"units": "m", "long_name": "largest wheelset half peak-to-peak lateral motion"}),
+         "bogie_oscillation": ("formulation", np.array(col[2]), {"units": "m", "long_name": "largest bogie half peak-to-peak lateral motion"}),
+         "max_abs_wheelset_y": ("formulation", np.array(col[3]), {"units": "m", "long_name": "largest wheelset |y| in the window"}),
+         "frequency_hz": ("formulation", np.array(col[4]), {"units": "Hz", "long_name": "hunting frequency of bogie 2 (mean-crossing period)"}),
+         "hunts": ("formulation", np.array(col[5], dtype=np.int32), {"units": "1"}),
+         "status": ("formulation", list(col[6])), "message": ("formulation", list(col[7])),
+         "lateral": (("formulation", "time", "body"), lat, {"units": "m", "long_name": "lateral displacement"})},
+        coords={"formulation": list(FORMULATIONS), "body": list(BODIES),
+                "time": ("time", t_ref if t_ref is not None else np.empty(0), {"units": "s", "long_name": f"time in the last {last:g} s"})},
+        attrs={"speed_m_s": speed, "perturb_y_m": float(perturb_y), "duration_s": float(duration),
+               "window_s": float(last), "method": method, "flange_contact_onset_m": float(onset)})
+    res = FormulationComparison(ds, speed)
+    stopped = [f"{form}: {msg}" for form, *_, st, msg in rows if st != "ok"]
+    if stopped:
+        res.status, res.message = "stopped", f"stopped at {speed_g(speed)}: " + "; ".join(stopped)
+        return res
+    parts = []
+    for form, ws, bg, ymax, f, hunts, *_ in rows:
+        parts.append(f"{form} {'hunts' if hunts else 'stationary'}: wheelsets {1e3 * ws:.3g} mm, bogies {1e3 * bg:.3g} mm"
+                     + (f", {f:.3g} Hz" if hunts else "") + f", max |y| {1e3 * ymax:.3g} mm")
+    below = res.below_flange
+    tail = (f"; differences: frequency {100 * res.relative_difference('frequency_hz'):.1f} %, wheelset amplitude "
+            f"{100 * res.relative_difference('wheelset_oscillation'):.0f} %, bogie amplitude "
+            f"{100 * res.relative_difference('bogie_oscillation'):.0f} %" if below else "")
+    res.message = (f"ok at {speed_g(speed)}: " + "; ".join(parts)
+                   + f" (flange contact from {1e3 * onset:.2f} mm" + (", both below it" if below else "") + ")" + tail)
+    return res
