@@ -89,7 +89,8 @@ def test_the_mm_cycle_windows_do_not_overlap(models):
     assert a.value("hunts", "rigid") == 1 and a.value("max_abs_wheelset_y", "rigid") < onset, a.message
     assert a.value("hunts", "elastic") == 0, a.message
     b = compare_formulations(26.75, perturb_y=3e-3, duration=40.0, models=models)
-    assert b.status == "stopped" and "rigid: wheel unloaded" in b.message, b.message
+    assert b.status == "stopped" and str(b.dataset["status"].sel(formulation="rigid").values) == "wheel_unloaded", \
+        b.message
     assert b.value("hunts", "elastic") == 1 and b.value("max_abs_wheelset_y", "elastic") < onset, b.message
     # the two cycles have the same frequency within 5 % (at speeds 3 % apart)
     fa, fb = a.value("frequency_hz", "rigid"), b.value("frequency_hz", "elastic")

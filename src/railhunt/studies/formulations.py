@@ -228,18 +228,19 @@ def compare_formulations(speed: float, params: WagonParameters | None = None, *,
         attrs={"speed_m_s": speed, "perturb_y_m": float(perturb_y), "duration_s": float(duration),
                "window_s": float(last), "method": method, "flange_contact_onset_m": float(onset)})
     res = FormulationComparison(ds, speed)
-    stopped = [f"{form}: {msg}" for form, *_, st, msg in rows if st != "ok"]
-    if stopped:
-        res.status, res.message = "stopped", f"stopped at {speed_g(speed)}: " + "; ".join(stopped)
-        return res
     parts = []
-    for form, ws, bg, ymax, f, hunts, *_ in rows:
+    for form, ws, bg, ymax, f, hunts, st, msg in rows:
+        if st != "ok":
+            parts.append(f"{form} stopped: {msg}")
+            continue
         parts.append(f"{form} {'hunts' if hunts else 'stationary'}: wheelsets {1e3 * ws:.3g} mm, bogies {1e3 * bg:.3g} mm"
                      + (f", {f:.3g} Hz" if hunts else "") + f", max |y| {1e3 * ymax:.3g} mm")
-    below = res.below_flange
+    stopped = any(st != "ok" for *_, st, _ in rows)
+    below = not stopped and res.below_flange
     tail = (f"; differences: frequency {100 * res.relative_difference('frequency_hz'):.1f} %, wheelset amplitude "
             f"{100 * res.relative_difference('wheelset_oscillation'):.0f} %, bogie amplitude "
             f"{100 * res.relative_difference('bogie_oscillation'):.0f} %" if below else "")
-    res.message = (f"ok at {speed_g(speed)}: " + "; ".join(parts)
+    res.status = "stopped" if stopped else "ok"
+    res.message = (f"{res.status} at {speed_g(speed)}: " + "; ".join(parts)
                    + f" (flange contact from {1e3 * onset:.2f} mm" + (", both below it" if below else "") + ")" + tail)
     return res
