@@ -236,9 +236,11 @@ class _Builder:
         rows = [[f"{v:g}", f"{kmh(v):.0f}", lab, _fmt(float(lam), 3)]
                 for v, lab, lam in zip(res.speeds, res.labels, res.lyapunov_exponents)]
         s.tables.append((["V [m/s]", "V [km/h]", "motion", "largest Lyapunov exponent [1/s]"], rows))
-        s.text.append(plain(res.message) + ". The Lyapunov exponent is a finite-size estimate (5 µm separation): the "
-                      "stick–slip transitions make the motion irregular below a micrometre, which an "
-                      "infinitesimal estimate would count as chaos.")
+        s.text.append(plain(res.message) + ". The Lyapunov exponent is a finite-size estimate (5 µm separation) "
+                      "whose two trajectories are integrated with error control: the elastic contact's normal "
+                      "force jumps when a contact closes, and a fixed step misses that jump's effect on the "
+                      "separation (with RK4 at the seed's 5e-5 s the periodic flange cycles gave 8–20 1/s; "
+                      "docs/seed-comparison.md §3).")
         self.fig(s, res.plot(), "chaos.png", "Poincaré values (wheelset 1 lateral velocity through 0) and "
                                              "Lyapunov exponents versus speed, coloured by class")
         if self.quick:
