@@ -20,6 +20,7 @@ import pytest
 from railhunt.studies.formulations import (FLANGE_ANGLE, compare_formulations, flange_contact_onset,
                                            hunting_frequency)
 from railhunt.vehicle import kernel as K
+from railhunt.vehicle import wheel_contact as W
 from railhunt.vehicle.wagon import WagonModel
 
 
@@ -48,9 +49,9 @@ def test_flange_contact_onset_is_the_flange_root(models):
     assert 4.0e-3 < onset["elastic"] < 4.85e-3
     # the rigid formulation's loaded table: still a tread angle 0.1 mm below the onset
     m = models["rigid"]
-    yk = m.p[K.P_TAB_Y0] + m.p[K.P_TAB_DY] * np.arange(m.tab.shape[0])
+    yk = m.assembly.rw[0, K.RW_Y0] + m.table_step(0) * np.arange(m.tab.shape[0])
     k = np.argmin(np.abs(yk - (onset["rigid"] - 1e-4)))
-    assert m.tab[k, K.T_SIDE + K.T_ANGLE] < 0.13
+    assert m.tab[k, W.T_SIDE + W.T_ANGLE] < 0.13
 
 
 def test_hunting_frequency_of_a_sine():

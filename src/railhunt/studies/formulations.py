@@ -51,21 +51,24 @@ def flange_contact_onset(model: WagonModel) -> float:
     Parameters
     ----------
     model : WagonModel
+        The Y25 wagon (its first contact table; all its wheelsets share it).
 
     Returns
     -------
     float
         |y| [m] (inf when no flange point reaches the rail inside the table).
     """
+    from railhunt.vehicle import wheel_contact as W
+
+    rw = model.assembly.rw[0]
     tab = model.tab
-    n = tab.shape[0]
-    y = model.p[K.P_TAB_Y0] + model.p[K.P_TAB_DY] * np.arange(n)
-    n0 = model.p[K.P_N0]
+    y = rw[K.RW_Y0] + model.table_step(0) * np.arange(tab.shape[0])
+    n0 = rw[K.RW_N0]
     onset = math.inf
     for side, toward in ((0, 1.0), (1, -1.0)):      # the left wheel flanges at y > 0, the right at y < 0
         for slot in range(2):
-            c = K.T_ELASTIC + (2 * side + slot) * K.T_PER_POINT
-            gap, ang, hertz = tab[:, c + K.T_E_GAP], tab[:, c + K.T_E_ANGLE], tab[:, c + K.T_E_HERTZ]
+            c = W.T_ELASTIC + (2 * side + slot) * W.T_PER_POINT
+            gap, ang, hertz = tab[:, c + W.T_E_GAP], tab[:, c + W.T_E_ANGLE], tab[:, c + W.T_E_HERTZ]
             delta0 = (n0 / np.maximum(hertz, 1e-300)) ** (2.0 / 3.0)
             hit = (toward * y > 0) & (ang >= FLANGE_ANGLE) & (gap <= delta0)
             if hit.any():
