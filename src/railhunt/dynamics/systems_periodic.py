@@ -242,12 +242,8 @@ def impact_van_der_pol_rhs(t, x, dxdt, args):
 
     Parameters
     ----------
-    t : float
-        Time [-].
-    x : ndarray (2,)
-        (x, v) [-].
-    dxdt : ndarray (2,)
-        Output.
+    t, x, dxdt
+        As for :func:`van_der_pol_rhs` (time [-], state (x, v) [-], output).
     args : tuple (mu, gap, k, c)
         μ > 0 [-]; the stop's position [-], stiffness [-] and viscous damping [-].
 
@@ -259,12 +255,10 @@ def impact_van_der_pol_rhs(t, x, dxdt, args):
     The motion settles on a limit cycle that hits the stop once per period; being autonomous, its
     largest Lyapunov exponent is 0 (the direction along the orbit).
     """
-    mu, gap, k, c = args[0], args[1], args[2], args[3]
-    f = 0.0
+    gap, k, c = args[1], args[2], args[3]
+    van_der_pol_rhs(t, x, dxdt, args)            # reads μ = args[0]
     pen = x[0] - gap
     if pen > 0.0:
         f = k * pen * math.sqrt(pen) + c * x[1]
-        if f < 0.0:             # the damper cannot pull the mass onto the stop
-            f = 0.0
-    dxdt[0] = x[1]
-    dxdt[1] = mu * (1.0 - x[0] * x[0]) * x[1] - x[0] - f
+        if f > 0.0:             # the damper cannot pull the mass onto the stop
+            dxdt[1] -= f
