@@ -77,3 +77,23 @@ def test_continue_a_described_vehicle(capsys, tmp_path):
     assert float(ds["residual"].max()) < 1e-5
     assert float(ds["speed"][0]) == 90.0 and float(ds["speed"][-1]) < 90.0
     assert 1.0 / float(ds["period"][0]) == pytest.approx(5.09, rel=0.01)
+
+
+def test_cooperrider_report(capsys, tmp_path):
+    """The report of a described vehicle (issue 9): linear critical speed with frequency and mode,
+    the nonlinear one coming down, the limit cycles at the description's four speeds, the branch
+    of cycles (issue 10); every figure the page names is a file beside it."""
+    import re
+
+    code, out, err = cli(capsys, "report", "--vehicle", "cooperrider", "--quick", "--out", tmp_path)
+    assert code in (0, None), err
+    n = json.loads((tmp_path / "numbers.json").read_text())
+    assert n["linear_critical_speed_m_s"] == pytest.approx(109.0, abs=0.5)        # MODEL.md transcription: 109.01
+    assert n["linear_mode"].startswith("wheelset")
+    assert 45.0 < n["nonlinear_critical_speed_m_s"] < 60.0
+    assert set(n["limit_cycles"]) == {"115", "90", "60", "52.5"}
+    assert n["limit_cycles"]["90"]["wheelset1_y"] == pytest.approx(6.319e-3, rel=0.01)   # the transcription, BDF
+    assert n["branch"]["orbits"] >= 2
+    html = (tmp_path / "report.html").read_text()
+    for name in re.findall(r'src="([^"]+)"', html):
+        assert (tmp_path / name).is_file(), name

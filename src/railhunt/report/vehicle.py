@@ -18,7 +18,8 @@ def _mm(v):
     return "–" if not np.isfinite(v) else f"{1e3 * v:.2f}"
 
 
-def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, progress=None) -> dict:
+def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, continuation=True,
+                   progress=None) -> dict:
     """Run the studies of :mod:`railhunt.studies.vehicle_hunting` on ``model`` and write
     ``report.md``, ``report.html``, ``numbers.json``, figures and ``data/*.nc`` into ``out_dir``.
 
@@ -29,7 +30,9 @@ def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, pr
     v_range : (float, float), optional
         Speed range of the eigenvalue search [m/s] (default 10–250).
     quick : bool
-        A coarser eigenvalue grid and bisection (1 m/s).
+        A coarser eigenvalue grid and bisection (1 m/s), 10 orbits of the branch instead of 60.
+    continuation : bool
+        Follow the branch of cycles from the middle report speed (issue 10).
     """
     from railhunt.plots.vehicle import save_figure
     from railhunt.studies import vehicle_hunting as H
@@ -99,6 +102,38 @@ def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, pr
         md += _md_figure("limit_cycles.png", "Limit cycles at the report's speeds.")
         for r in lc.runs:
             md += _md_figure(f"run_{r.speed:g}.png", f"Lateral motion at {r.speed:g} m/s.")
+    if speeds and continuation:
+        say("branch of cycles")
+        from railhunt.studies.vehicle_continuation import vehicle_branch
+        v0 = float(sorted(speeds)[len(speeds) // 2])
+        try:
+            br = vehicle_branch(model, from_speed=v0, to_speed=lo, p_min=lo, p_max=hi, tol=1e-5,
+                                max_points=10 if quick else 60,
+                                progress=lambda d: say(f"branch: {d['parameter']:.2f} m/s, {d['points']} orbits"))
+        except Exception as exc:           # a branch that cannot start is reported, not fatal
+            md += ["## Branch of cycles (continuation)", "", f"Not computed: {exc}", ""]
+        else:
+            if br.points:
+                save_figure(br.plot(), out / "bifurcation.png")
+                write_netcdf_atomic(br.to_xarray(), out / "data" / "branch.nc")
+            v = br.parameter if br.points else np.array([math.nan])
+            numbers["branch"] = {"status": br.status, "message": br.message, "orbits": len(br.points),
+                                 "speed_min_m_s": float(np.min(v)), "speed_max_m_s": float(np.max(v)),
+                                 "folds_m_s": [s_.parameter for s_ in br.special if s_.kind == "fold"]}
+            md += ["## Branch of cycles (continuation)", "",
+                   f"Periodic orbits by shooting from the cycle at {v0:g} m/s, followed in the speed by pseudo-arclength "
+                   f"continuation (docs/continuation.md): {len(br.points)} orbits from {np.min(v):.2f} to {np.max(v):.2f} "
+                   f"m/s. {br.message}.", ""]
+            if br.special:
+                md += _md_table(["kind", "speed [m/s]", "note"],
+                                [[s_.kind, f"{s_.parameter:.3f}", s_.message] for s_ in br.special])
+                if any(s_.kind == "branch_point" for s_ in br.special):
+                    md += ["A branch point is a real multiplier crossing +1. On this map the trivial multiplier sits at "
+                           "1 within the error of its finite differences, so these points are not confirmed (no "
+                           "simulation has shown a second branch here).", ""]
+            if br.points:
+                md += _md_figure("bifurcation.png", "Branch of cycles: amplitude against speed, stable solid, "
+                                                    "unstable dashed, folds marked.")
     wall = time.perf_counter() - t0
     numbers["wall_s"] = wall
     md += ["", f"Built in {wall:.0f} s."]

@@ -104,7 +104,11 @@ def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, s
                             "dt": r.dt}, sort_keys=True)
     lo = p_min if p_min is not None else min(from_speed, to_speed)
     hi = p_max if p_max is not None else max(from_speed, to_speed)
-    return continue_periodic_orbits(sh, orbit, checkpoint=checkpoint, signature=signature,
-                                    extra={"section": section_state, "dt": r.dt, "period0": period},
-                                    direction=1 if to_speed > from_speed else -1, ds=ds, ds_max=ds_max, ds_min=ds_min,
-                                    p_min=lo, p_max=hi, max_points=max_points, tol=tol, progress=progress)
+    br = continue_periodic_orbits(sh, orbit, checkpoint=checkpoint, signature=signature,
+                                  extra={"section": section_state, "dt": r.dt, "period0": period},
+                                  direction=1 if to_speed > from_speed else -1, ds=ds, ds_max=ds_max, ds_min=ds_min,
+                                  p_min=lo, p_max=hi, max_points=max_points, tol=tol, progress=progress)
+    n = br.drop_isolated_crossings()       # as the wagon's branch: a crossing undone at the next point is noise
+    if n:
+        br.message += f"; {n} multiplier crossing(s) undone at the next point dropped as noise"
+    return br
