@@ -6,37 +6,22 @@ Also prints the cost of one right-hand-side evaluation.
 """
 import argparse
 import json
-import time
 
-import numba
 import numpy as np
 
+import rhs_timing
 from railhunt.studies.simulate import simulate
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.wagon import WagonModel
 
 
-@numba.njit
-def _loop(n, x, args):
-    d = np.empty(x.size)
-    s = 0.0
-    for _ in range(n):
-        K.wagon_rhs(0.0, x, d, args)
-        s += d[L.N_DOF]
-    return s
-
-
 def rhs_cost(model, n=200_000):
     x = model.static_equilibrium(25.0)
     x[L.ws(0, 1)] = 0.003
     x[L.N_DOF + L.ws(0, 1)] = 0.05
-    args = model.args([0.0], [25.0])
     model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-    _loop(10, x, args)
-    t = time.perf_counter()
-    _loop(n, x, args)
-    return (time.perf_counter() - t) / n
+    return rhs_timing.rhs_cost(K.vehicle_rhs, x, model.args([0.0], [25.0]), n=n, repeat=1)
 
 
 def amplitudes(result, last=5.0):

@@ -5,36 +5,18 @@ on the cycle at 90 m/s, then 20 s are timed with RK4 at the automatic step (and 
 1e-4 s reference from the same state: amplitudes (max |y| over the last 5 s) of the leading
 wheelset and frame of each bogie. One core (numba, no threads).
 """
-import time
 
-import numba
 import numpy as np
 
+import rhs_timing
 from railhunt.studies import vehicle_hunting as H
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle.model import VehicleModel
 
 
-@numba.njit
-def _loop(n, x, args):
-    d = np.empty(x.size)
-    s = 0.0
-    for _ in range(n):
-        K.vehicle_rhs(0.0, x, d, args)
-        s += d[0]
-    return s
-
-
-def rhs_cost(model, x, speed, n=100_000):
-    args = model.args([0.0], [speed])
+def rhs_cost(model, x, speed):
     model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-    _loop(10, x, args)
-    best = np.inf
-    for _ in range(3):
-        t = time.perf_counter()
-        _loop(n, x, args)
-        best = min(best, (time.perf_counter() - t) / n)
-    return best
+    return rhs_timing.rhs_cost(K.vehicle_rhs, x, model.args([0.0], [speed]))
 
 
 def main(speed=90.0, duration=20.0):

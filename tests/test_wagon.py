@@ -132,7 +132,7 @@ def _energy_drift(model, pert, dt, duration=1.0, speed=20.0):
         x[k] += v
     args = model.args([0.0], [speed])
     model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-    r = integrate(K.wagon_rhs, x, (0.0, duration), method="rk4", dt=dt, save_every=max(1, int(0.01 / dt)), args=args)
+    r = integrate(K.vehicle_rhs, x, (0.0, duration), method="rk4", dt=dt, save_every=max(1, int(0.01 / dt)), args=args)
     assert r.status == "ok"
     e = np.array([model.energy(s, speed) for s in r.x])
     return np.max(np.abs(e - e[0])) / (e[0] - model.energy(x0, speed))

@@ -93,17 +93,10 @@ def sweep(vehicle, out: Path, speeds, duration, perturb_y_mm, settings):
 
     model = load_model(vehicle, settings)
     pert = {f"{w.name}_y": 1e-3 * perturb_y_mm for w in model.description.wheelsets}
-    names = H.leading_bodies(model)
-    rows = []
-    amps, freqs, status = [], [], []
-    with typer.progressbar(list(speeds), label=f"sweep {len(speeds)} speeds") as bar:
-        for v in bar:
-            r = H.run(model, float(v), duration, perturbation=pert)
-            status.append(r.status)
-            amps.append([r.amplitude(n) for n in names] if r.status == "ok" else [np.nan] * len(names))
-            top = int(np.nanargmax(amps[-1])) if r.status == "ok" else 0
-            freqs.append(r.frequency(names[top]) if r.status == "ok" and amps[-1][top] > H.HUNTING_THRESHOLD else np.nan)
-    lc = H.LimitCycles(model.name, np.asarray(speeds, float), names, np.array(amps), np.array(freqs), status)
+    with typer.progressbar(length=len(speeds), label=f"sweep {len(speeds)} speeds") as bar:
+        lc = H.limit_cycles(model, [float(v) for v in speeds], duration=duration, restart=True, perturbation=pert,
+                            progress=lambda v, r: bar.update(1))
+    names = lc.names
     write_netcdf_atomic(lc.to_xarray(), out / "sweep.nc")
     save_figure(lc.plot(), out / "limit_cycles.png")
     typer.echo(f"railhunt sweep: {model.name}, {len(speeds)} speeds, each from the perturbed equilibrium")

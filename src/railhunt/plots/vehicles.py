@@ -5,7 +5,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 from railhunt.plots.vehicle import MIN_FONT, add_kmh_axis, legend_outside  # noqa: E402
 
@@ -17,8 +16,6 @@ def _label(name: str) -> str:
 
 def plot_vehicle_run(run, names=None):
     """Lateral displacement of the reported coordinates against time [mm]."""
-    from railhunt.studies.vehicle_hunting import leading_bodies
-
     names = names or [n for n in run.names if n.endswith("_y") and not n.endswith("_rate")]
     fig, ax = plt.subplots(figsize=(9, 4))
     for n in names:

@@ -18,6 +18,14 @@ def _mm(v):
     return "–" if not np.isfinite(v) else f"{1e3 * v:.2f}"
 
 
+def _cycles_table(cyc, status: bool = False) -> list[str]:
+    """A LimitCycles result as a markdown table: speed, amplitudes [mm], frequency (and status)."""
+    header = ["speed [m/s]"] + [f"{n} [mm]" for n in cyc.names] + ["frequency [Hz]"] + (["status"] if status else [])
+    rows = [[f"{v:g}"] + [_mm(a) for a in amps] + ["–" if not np.isfinite(f) else f"{f:.2f}"] + ([s] if status else [])
+            for v, amps, f, s in zip(cyc.speeds, cyc.amplitudes, cyc.frequencies, cyc.status)]
+    return _md_table(header, rows)
+
+
 def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, continuation=True,
                    progress=None) -> dict:
     """Run the studies of :mod:`railhunt.studies.vehicle_hunting` on ``model`` and write
@@ -75,9 +83,7 @@ def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, co
            f"Started on a large cycle at {v_start:g} m/s (every wheelset 5 mm to the left), then 5 m/s steps "
            f"down, each {duration:g} s run continuing from the last state; the step where the cycle dies is "
            f"bisected. {nl.message}.", ""]
-    md += _md_table(["speed [m/s]"] + [f"{n} [mm]" for n in nl.cycles.names] + ["frequency [Hz]"],
-                    [[f"{v:g}"] + [_mm(a) for a in amps] + ["–" if not np.isfinite(f) else f"{f:.2f}"]
-                     for v, amps, f in zip(nl.cycles.speeds, nl.cycles.amplitudes, nl.cycles.frequencies)])
+    md += _cycles_table(nl.cycles)
     md += _md_figure("branch_down.png", "The large cycle followed down in speed: amplitude (max |y| over the "
                                         "last 2 s) and frequency.")
 
@@ -96,9 +102,7 @@ def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, co
                f"{duration:g} s continuing from the last (several cycles coexist, and a larger jump in speed can "
                "land on another one): amplitude max |y| over the last 2 s of the leading wheelset and the frame "
                "of each bogie, and the frequency of the coordinate moving most.", ""]
-        md += _md_table(["speed [m/s]"] + [f"{n} [mm]" for n in lc.names] + ["frequency [Hz]", "status"],
-                        [[f"{v:g}"] + [_mm(a) for a in amps] + ["–" if not np.isfinite(f) else f"{f:.2f}", s]
-                         for v, amps, f, s in zip(lc.speeds, lc.amplitudes, lc.frequencies, lc.status)])
+        md += _cycles_table(lc, status=True)
         md += _md_figure("limit_cycles.png", "Limit cycles at the report's speeds.")
         for r in lc.runs:
             md += _md_figure(f"run_{r.speed:g}.png", f"Lateral motion at {r.speed:g} m/s.")

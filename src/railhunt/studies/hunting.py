@@ -546,7 +546,7 @@ def linear_stability(params: WagonParameters | None = None, *, v_lo: float = 2.0
     def jac(v):
         x = model.static_equilibrium(v)
         model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-        return jacobian(K.wagon_rhs, x, model.args([0.0], [v]), scale=scale)
+        return jacobian(K.vehicle_rhs, x, model.args([0.0], [v]), scale=scale)
 
     res = linear_critical_speed(jac, v_lo, v_hi, n_grid=n_grid, min_frequency_hz=min_frequency_hz,
                                 max_frequency_hz=max_frequency_hz, neutral_tol=1e-9, state_names=names)
@@ -614,8 +614,6 @@ class CriticalSpeedResult:
         return mode_body(mode, [n for n, _, _ in L.dof_table()])
 
     def to_xarray(self):
-        import xarray as xr
-
         ds = self.sweep.to_xarray()
         ds.attrs.update({k: ("" if v is None else v) for k, v in self.summary().items()})
         return ds

@@ -9,7 +9,6 @@ to that moment are kept, and never contain NaN.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import time
@@ -99,7 +98,7 @@ def stable_rk4_step(model: WagonModel, x_eq, speed: float) -> tuple[float, float
     from railhunt.solver import rk4_stable_step
 
     args = model.args([0.0], [speed])
-    jac = jacobian(K.wagon_rhs, x_eq, args)
+    jac = jacobian(K.vehicle_rhs, x_eq, args)
     rho = float(np.max(np.abs(np.linalg.eigvals(jac))))
     return rk4_stable_step(rho), rho
 
@@ -630,19 +629,19 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
             save_every = max(1, int(round(output_interval / dt)))
             extra = {}
             if method == "rk4_split":
-                K.wagon_friction_start(t_now, x_now, args)
-                extra["hook"] = K.wagon_friction_hook
+                K.vehicle_friction_start(t_now, x_now, args)
+                extra["hook"] = K.vehicle_friction_hook
             else:
                 model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-            r = integrate(K.wagon_rhs, x_now, (t_now, t_end), method=solver_method, dt=dt, save_every=save_every,
-                          check=K.wagon_check, args=args, stop_reasons=stop_reasons, **extra)
+            r = integrate(K.vehicle_rhs, x_now, (t_now, t_end), method=solver_method, dt=dt, save_every=save_every,
+                          check=K.vehicle_check, args=args, stop_reasons=stop_reasons, **extra)
         else:
             n_out = int(round((t_end - t_now) / output_interval))
             t_eval = t_now + output_interval * np.arange(n_out + 1)
             t_eval[-1] = t_end
             model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-            r = integrate(K.wagon_rhs, x_now, (t_now, t_end), method=solver_method, rtol=rtol, atol=atol,
-                          t_eval=t_eval, check=K.wagon_check, args=args, stop_reasons=stop_reasons)
+            r = integrate(K.vehicle_rhs, x_now, (t_now, t_end), method=solver_method, rtol=rtol, atol=atol,
+                          t_eval=t_eval, check=K.vehicle_check, args=args, stop_reasons=stop_reasons)
         n_steps += r.n_steps
         n_rhs += r.n_rhs
         first = 1 if t_parts else 0           # the chunk's first sample repeats the last one

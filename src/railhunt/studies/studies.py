@@ -14,7 +14,7 @@ import math
 import tempfile
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -455,7 +455,7 @@ def rk4_step_limit(model: WagonModel, states, speed: float) -> tuple[float, floa
     mech = np.nonzero(L.state_kinds(model.formulation) != 2)[0]
     rho = rho_m = 0.0
     for x in states:
-        jac = jacobian(K.wagon_rhs, x, args, scale=scale)
+        jac = jacobian(K.vehicle_rhs, x, args, scale=scale)
         rho = max(rho, float(np.max(np.abs(np.linalg.eigvals(jac)))))
         rho_m = max(rho_m, float(np.max(np.abs(np.linalg.eigvals(jac[np.ix_(mech, mech)])))))
     return rk4_stable_step(rho), rho, rho_m

@@ -23,13 +23,15 @@ SPEED_SCALE = 0.05
 
 
 @numba.njit(cache=True)
-def vehicle_rate_start(t, x, args):
-    """Start of a plain-RK4 run: friction states (if any) integrated with the rate law."""
-    args[0][K.P_FRICTION_MODE] = K.FRICTION_RATE
+def split_start(t, x, args):
+    """Set the split scheme's references from a state, independently of the previous run.
 
-
-@numba.njit(cache=True)
-def vehicle_split_start(t, x, args):
+    The start reads the joint (pivot) loads of its *previous* evaluation (they are known only
+    after the accelerations) to clip the load-dependent friction states; a second call sees the
+    loads of this state, so that every run of the flow map starts the same way whatever ran
+    before (the finite-difference columns of the monodromy matrix would otherwise differ by the
+    history).
+    """
     K.vehicle_friction_start(t, x, args)
     K.vehicle_friction_start(t, x, args)
 
@@ -64,7 +66,7 @@ def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, 
 
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=K.vehicle_friction_hook if split else None,
-                           start=vehicle_split_start if split else vehicle_rate_start, check=K.vehicle_check,
+                           start=split_start if split else K.vehicle_rate_start, check=K.vehicle_check,
                            fixed=fixed, scale=scale, parameter_scale=SPEED_SCALE, fd=fd, state_names=names,
                            state_units=[r[1] for r in table], workers=workers, parameter_name="speed",
                            parameter_unit="m/s", observables=observables(model), stability_tol=stability_tol)

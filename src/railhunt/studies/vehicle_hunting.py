@@ -203,22 +203,41 @@ class LimitCycles:
         return plot_limit_cycles(self)
 
 
+def cycle_row(r: VehicleRun, names, window: float = 2.0):
+    """Amplitudes (max |q| over the last ``window`` s) of ``names`` and the frequency of the one
+    moving most (NaN when nothing hunts), from a run; NaN everywhere for a run that stopped."""
+    if r.status != "ok":
+        return [math.nan] * len(names), math.nan
+    amps = [r.amplitude(n, window) for n in names]
+    top = int(np.argmax(amps))
+    return amps, (r.frequency(names[top]) if amps[top] > HUNTING_THRESHOLD else math.nan)
+
+
+def hunts(model: VehicleModel, names, amps, status: str = "ok") -> bool:
+    """A wheelset among ``names`` moves more than :data:`HUNTING_THRESHOLD` (and the run went on)."""
+    wheelsets = tuple(w.name + "_" for w in model.description.wheelsets)
+    return status == "ok" and max(a for n, a in zip(names, amps) if n.startswith(wheelsets)) > HUNTING_THRESHOLD
+
+
 def limit_cycles(model: VehicleModel, speeds, *, duration: float = 10.0, window: float = 2.0, x0=None,
                  names=None, dt: float = DEFAULT_DT, max_step: float | None = None, stop_when_dead: bool = False,
-                 progress=None) -> LimitCycles:
+                 restart: bool = False, perturbation=None, progress=None) -> LimitCycles:
     """Settle at each speed (in the order given), each run continuing from the last state.
 
     Starting high on a large cycle and going down follows the cycle's branch to where it ends.
     With ``max_step`` [m/s], runs at intermediate speeds keep each change of speed that small
     (several cycles coexist: a big jump in speed can land on another one); only the speeds
     given are reported. With ``stop_when_dead``, the first speed without hunting is the last.
+    With ``restart``, every speed starts from the perturbed equilibrium instead (:func:`run`'s
+    ``perturbation``).
     """
     names = names or leading_bodies(model)
     amps, freqs, status, runs = [], [], [], []
     x = x0
     v_prev = None
-    wheel = [j for j, n in enumerate(names) if n.startswith(tuple(w.name + "_" for w in model.description.wheelsets))]
     for v in speeds:
+        if restart:
+            x = None
         if max_step and v_prev is not None and x is not None:
             n_mid = int(math.ceil(abs(v - v_prev) / max_step - 1e-9)) - 1
             for k in range(1, n_mid + 1):
@@ -230,21 +249,16 @@ def limit_cycles(model: VehicleModel, speeds, *, duration: float = 10.0, window:
                 if x is None:
                     break
         v_prev = v
-        r = run(model, float(v), duration, x0=x, dt=dt)
+        r = run(model, float(v), duration, x0=x, perturbation=perturbation, dt=dt)
         runs.append(r)
         status.append(r.status)
-        if r.status != "ok":
-            amps.append([math.nan] * len(names))
-            freqs.append(math.nan)
-            x = None
-        else:
-            amps.append([r.amplitude(n, window) for n in names])
-            top = int(np.argmax(amps[-1]))       # the frequency of the coordinate moving most
-            freqs.append(r.frequency(names[top]) if amps[-1][top] > HUNTING_THRESHOLD else math.nan)
-            x = r.states[-1].copy()
+        a, f = cycle_row(r, names, window)
+        amps.append(a)
+        freqs.append(f)
+        x = r.states[-1].copy() if r.status == "ok" else None
         if progress:
             progress(float(v), r)
-        if stop_when_dead and (r.status != "ok" or max(amps[-1][j] for j in wheel) <= HUNTING_THRESHOLD):
+        if stop_when_dead and not hunts(model, names, a, r.status):
             break
     speeds = list(speeds)[:len(runs)]
     return LimitCycles(vehicle=model.name, speeds=np.asarray(speeds, dtype=float), names=list(names),
@@ -281,8 +295,7 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
     speeds = np.arange(v_start, v_stop - 1e-9, -abs(step))
     cyc = limit_cycles(model, speeds, duration=duration, x0=x0, names=names, dt=dt, stop_when_dead=True,
                        progress=progress)
-    wheel = [j for j, n in enumerate(names) if n.startswith(tuple(w.name + "_" for w in model.description.wheelsets))]
-    hunting = [s == "ok" and max(a[j] for j in wheel) > HUNTING_THRESHOLD for a, s in zip(cyc.amplitudes, cyc.status)]
+    hunting = [hunts(model, names, a, s) for a, s in zip(cyc.amplitudes, cyc.status)]
     if not hunting[0]:
         return NonlinearCriticalSpeed(model.name, "failed", f"no large cycle at {v_start:g} m/s to start from",
                                       math.nan, (math.nan, math.nan), cyc)
@@ -297,7 +310,7 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
         r = run(model, mid, duration, x0=x_hi, dt=dt)
         if progress:
             progress(mid, r)
-        if r.status == "ok" and max(r.amplitude(names[j]) for j in wheel) > HUNTING_THRESHOLD:
+        if hunts(model, names, cycle_row(r, names)[0], r.status):
             hi, x_hi = mid, r.states[-1].copy()
         else:
             lo = mid

@@ -187,7 +187,7 @@ def _start_direction(x, args, scale, t) -> np.ndarray:
     least-damped transversal mode (slow here: the sticking friction elements are nearly undamped).
     """
     f = np.empty(x.size)
-    K.wagon_rhs(t, x, f, args)
+    K.vehicle_rhs(t, x, f, args)
     f = f / scale
     nf = np.linalg.norm(f)
     g = np.ones(x.size) / math.sqrt(x.size)
@@ -409,12 +409,12 @@ def motion_at_speed(speed: float, params: WagonParameters | str | Path | None = 
         scale = lyapunov_scale(model.formulation)
         direction = _start_direction(x_start, args, scale, float(sim.t[-1]))
         if lyapunov_method == "dopri5":
-            lyap = lyapunov_dopri5(K.wagon_rhs, x_start, args, interval=lyapunov_interval,
+            lyap = lyapunov_dopri5(K.vehicle_rhs, x_start, args, interval=lyapunov_interval,
                                    t_total=lyapunov_align + lyapunov_time, t0=float(sim.t[-1]), d0=d0,
                                    rtol=lyapunov_rtol, atol=1e-3 * lyapunov_rtol, scale=scale, direction=direction,
-                                   check=K.wagon_check)
+                                   check=K.vehicle_check)
         else:
-            lyap = lyapunov_rk4(K.wagon_rhs, x_start, args, dt=dt, t_total=lyapunov_align + lyapunov_time,
+            lyap = lyapunov_rk4(K.vehicle_rhs, x_start, args, dt=dt, t_total=lyapunov_align + lyapunov_time,
                                 t0=float(sim.t[-1]), d0=d0, renormalise_every=renormalise_every, scale=scale,
                                 direction=direction)
         if lyap.status == "ok":

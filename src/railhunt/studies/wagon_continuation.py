@@ -30,13 +30,13 @@ import json
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 
 from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
 from railhunt.dynamics.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section, crossing_states,
                                         find_periodic_orbit, section_crossings)
 from railhunt.studies.simulate import BODIES, simulate
+from railhunt.studies.vehicle_continuation import split_start
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
@@ -68,23 +68,8 @@ TOL_DEFAULTS = {"rigid": 1e-4, "elastic": 2e-3}
 JITTER_SIGMAS = 5.0
 
 
-@numba.njit(cache=True)
-def wagon_start(t, x, args):
-    """Set the split scheme's references from a state, independently of the previous run.
-
-    The wagon's start function reads the pivot loads of its *previous* evaluation (they are known
-    only after the accelerations) to clip the pivot friction states; a second call sees the loads
-    of this state, so that every run of the flow map starts the same way whatever ran before (the
-    finite-difference columns of the monodromy matrix would otherwise differ by the history).
-    """
-    K.wagon_friction_start(t, x, args)
-    K.wagon_friction_start(t, x, args)
-
-
-@numba.njit(cache=True)
-def wagon_rate_start(t, x, args):
-    """Start of a plain-RK4 run: friction states integrated with the rate law."""
-    args[0][K.P_FRICTION_MODE] = K.FRICTION_RATE
+#: The split scheme's start of every run of the flow map (the same for any vehicle).
+wagon_start = split_start
 
 
 def _n_state(model: WagonModel) -> int:
@@ -190,14 +175,14 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     section = coordinate_section(n, k, 0.0, f"{WAGON_SECTION_STATE} = 0")
     if scale is None:
         scale = _scale_from(np.zeros((2, n)))
-    hook = K.wagon_friction_hook if method == "rk4_split" else None
-    start = wagon_start if method == "rk4_split" else wagon_rate_start
+    hook = K.vehicle_friction_hook if method == "rk4_split" else None
+    start = wagon_start if method == "rk4_split" else K.vehicle_rate_start
 
     def args_of(v):
         return model.args([0.0], [float(v)])
 
-    return ShootingProblem(K.wagon_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
-                           hook=hook, start=start, check=K.wagon_check, fixed=[L.ws(i, 2) for i in range(4)],
+    return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
+                           hook=hook, start=start, check=K.vehicle_check, fixed=[L.ws(i, 2) for i in range(4)],
                            scale=scale, parameter_scale=speed_scale, fd=fd, state_names=names, state_units=units,
                            workers=workers,
                            parameter_name="speed", parameter_unit="m/s", observables=body_observables(model),

@@ -18,7 +18,6 @@ force, the vertical joint loads, the side-bearer loads, the smallest wheel load,
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,13 +25,10 @@ import numpy as np
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as G
 from railhunt.vehicle import wheel_contact as W
+from railhunt.vehicle.layout import WHEEL_AUX, WHEEL_AUX_UNITS
 from railhunt.vehicle.description import COORDINATES, VehicleDescription
 from railhunt.vehicle.tables import contact_kernel_table
 
-WHEEL_AUX = ("normal_force", "creep_force_x", "creep_force_y", "spin_moment",
-             "creepage_x", "creepage_y", "creepage_spin", "vertical_force", "lateral_force",
-             "normal_yaw_moment")
-WHEEL_AUX_UNITS = ("N", "N", "N", "N m", "1", "1", "1/m", "N", "N", "N m")
 _COORD_UNIT = {"x": "m", "y": "m", "z": "m", "roll": "rad", "pitch": "rad", "yaw": "rad"}
 _COORD_DOC = {"x": "longitudinal displacement", "y": "lateral displacement", "z": "vertical displacement",
               "roll": "roll angle", "pitch": "pitch angle", "yaw": "yaw angle"}
@@ -67,9 +63,7 @@ class Assembly:
     states: list                       # (name, unit, description)
     kinds: np.ndarray                  # 0 coordinate, 1 rate, 2 first-order state
     aux_names: list                    # (name, unit)
-    tables: dict = field(default_factory=dict)     # (contact, formulation) → (ContactTable, kernel array)
-    element_names: list = field(default_factory=list)
-    joint_names: list = field(default_factory=list)
+    tables: dict = field(default_factory=dict)     # (contact, formulation) → ContactTable (None: not rolled)
 
     @property
     def n_state(self) -> int:
@@ -256,7 +250,6 @@ def assemble(desc: VehicleDescription, *, creep: bool = True, friction: bool = T
         index[("rate",) + owner] = len(states)
         states.append((f"{name}_rate", _RATE_UNIT[unit], f"rate of {doc}"))
         kinds.append(1)
-    qpairs = [(index[("rate",) + c[3]] - 0, 0) for c in []]
     qpairs = np.array([(index[o], index[("rate",) + o]) for o in [c[3] for c in coords] + [e[3] for e in extra]],
                       dtype=np.int64).reshape(-1, 2)
 
@@ -322,19 +315,16 @@ def assemble(desc: VehicleDescription, *, creep: bool = True, friction: bool = T
     n_el = len(desc.elements)
     ie = -np.ones((n_el, G.N_IE), dtype=np.int64)
     re = np.zeros((n_el, G.N_RE))
-    element_names = []
     for k, e in enumerate(desc.elements):
         if e.kind in _RECORDED:
             ie[k, G.IE_AUX_D] = len(aux_names)
             ie[k, G.IE_AUX_F] = len(aux_names) + 1
             aux_names += [(f"{e.name}_displacement", "m"), (f"{e.name}_force", "N")]
-    joint_names = []
     joint_of = {}
     ji = np.zeros((len(joints), 2), dtype=np.int64)
     for j, (e, b, r) in enumerate(joints):
         base = e.name[:-len("_roll")] if e.name.endswith("_roll") else e.name
         joint_of[base] = j
-        joint_names.append(base)
         ji[j] = (b, len(aux_names))
         aux_names.append((f"{base}_load", "N"))
     jr = _joint_load_rows(desc, joints) if joints else np.zeros((0, 6))
@@ -383,7 +373,6 @@ def assemble(desc: VehicleDescription, *, creep: bool = True, friction: bool = T
             body = all_bodies[a]
             vals = (body.mass * desc.gravity * (body.position[2] - pr["support_height"]),)
         re[k, G.RE_P:G.RE_P + len(vals)] = vals
-        element_names.append(e.name)
         prev = desc.elements[k - 1] if k > 0 else None
         same = (prev is not None and prev.kind not in ("centre_pivot", "pendulum") and e.kind not in ("centre_pivot", "pendulum")
                 and prev.bodies == e.bodies and prev.points == e.points)
@@ -405,5 +394,4 @@ def assemble(desc: VehicleDescription, *, creep: bool = True, friction: bool = T
     tsv = np.ascontiguousarray(T[tuple(nz.T)], dtype=float) if nz.size else np.zeros(0)
     return Assembly(description=desc, g=g, tab=tab, tmat=np.ascontiguousarray(T), tsp=tsp, tsv=tsv, minv=minv, mass_matrix=M, bb=bb,
                     blk=blk, iw=iw, rw=rw, ie=ie, re=re, jr=jr, ji=ji, qpairs=qpairs, states=states,
-                    kinds=np.array(kinds), aux_names=aux_names, tables={k: tables[k][0] for k in keys},
-                    element_names=element_names, joint_names=joint_names)
+                    kinds=np.array(kinds), aux_names=aux_names, tables={k: tables[k][0] for k in keys})

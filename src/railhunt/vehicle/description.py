@@ -21,9 +21,6 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from railhunt.errors import RailhuntInputError
 
@@ -436,15 +433,11 @@ def build_description(data: dict, source: str, base: Path | None = None,
     for where, item in _expand_each(data.get("element", []), f"{source}: [[element]]"):
         ev.where = where
         desc.elements.extend(_elements(item, ev, where, names))
-    unused = sorted(set(flat) - ev.used - {"name"} - _y25_implicit(kind))
+    unused = sorted(set(flat) - ev.used - {"name"})
     if unused and kind == "described":
         raise RailhuntInputError(f"{source}: parameter '{unused[0]}' is not used by the vehicle")
     desc.used = ev.used
     return desc
-
-
-def _y25_implicit(kind):
-    return set()
 
 
 def _merge_values(base: dict, changes: dict, source: str) -> dict:

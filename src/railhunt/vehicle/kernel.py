@@ -87,8 +87,6 @@ SIDE_BEARER = 5          # seed §2.3: vertical spring on travel + Kolsch fricti
                          #   (preload, stiffness, travel, damping, μ, stick stiffness, K_clear, m)
 PIVOT_FRICTION = 6       # seed eq. (7): one axis of a centre pivot's friction moment (r, μ, stiffness, m)
 PENDULUM = 7             # gravity moment k·θx of a body standing on a support below it (k)
-KIND_NAMES = ("linear", "vector_damper", "series", "kolsch", "clearance", "side_bearer", "pivot_friction",
-              "pendulum")
 
 # work layout: [0, 128) scratch of the contact helpers; then per body (unified index: wheelsets
 # first, then block bodies) displacement U, velocity W and applied force F (6 each); then
@@ -438,7 +436,6 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tsv, aux, work, ref, iw, 
         sfy = work[f + 1]
         sfz = work[f + 2]
         smx = work[f + 3]
-        smy = work[f + 4]
         smz = work[f + 5]
         u = uo + 6 * i
         v = vo + 6 * i
@@ -658,6 +655,13 @@ def vehicle_friction_start(t, x, args):
 
 
 @numba.njit(cache=True)
+def vehicle_rate_start(t, x, args):
+    """Start of a plain-RK4 run (the solvers' ``start`` contract): friction states integrated
+    with the rate law of seed eq. (6)."""
+    args[0][P_FRICTION_MODE] = FRICTION_RATE
+
+
+@numba.njit(cache=True)
 def vehicle_check(t, x, args):
     """Stop code: derailment (|y| beyond the contact table) or an unloaded rigid wheel; 0 = fine."""
     aux = args[6]
@@ -685,10 +689,3 @@ def auxiliary_history(t, states, args, out):
         for j in range(aux.shape[0]):
             out[k, j] = aux[j]
 
-
-# the names the studies and solvers use (one kernel serves every vehicle)
-wagon_eval = vehicle_eval
-wagon_rhs = vehicle_rhs
-wagon_friction_hook = vehicle_friction_hook
-wagon_friction_start = vehicle_friction_start
-wagon_check = vehicle_check

@@ -11,7 +11,7 @@ import numpy as np
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import wheel_contact as W
-from railhunt.vehicle.assembly import Assembly, assemble
+from railhunt.vehicle.assembly import assemble
 from railhunt.vehicle.description import VehicleDescription, load_description
 
 
@@ -82,17 +82,6 @@ class VehicleModel:
     @property
     def n_wheelsets(self) -> int:
         return self.assembly.iw.shape[0]
-
-    def wheelset_states(self, i: int) -> dict:
-        """State indices of wheelset ``i``: {'y': k, 'y_rate': k, ...} (only those that exist)."""
-        iw = self.assembly.iw[i]
-        out = {}
-        for key, col in (("x", K.IW_X), ("y", K.IW_Y), ("z", K.IW_Z), ("roll", K.IW_ROLL), ("yaw", K.IW_YAW),
-                         ("pitch", K.IW_PITCH), ("x_rate", K.IW_XD), ("y_rate", K.IW_YD), ("z_rate", K.IW_ZD),
-                         ("roll_rate", K.IW_ROLLD), ("yaw_rate", K.IW_YAWD), ("spin_rate", K.IW_SPIN)):
-            if iw[col] >= 0:
-                out[key] = int(iw[col])
-        return out
 
     def table_position(self, y, i: int = 0):
         """Interval index and fraction of y [m] on wheelset ``i``'s contact table."""

@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 
 from railhunt.errors import RailhuntInputError
-from railhunt.vehicle import wheel_contact as K
 from railhunt.vehicle import wheel_contact as W
 
 
@@ -141,26 +140,26 @@ def kernel_table(table, symmetric: bool = True, spreading_load: float = 0.0):
             cols[side] = [e["radius"], e["angle"], e["lever"], e["f11"], e["f22"], e["f23"], e["f33"]]
     i0 = int(np.argmin(np.abs(y)))
     lift = lift - lift[i0]
-    arr = np.zeros((n, K.N_TABLE_COLS))
-    arr[:, K.T_LIFT] = lift
-    arr[:, K.T_ROLL] = roll
-    arr[:, K.T_DLIFT] = np.gradient(lift, dy)
-    arr[:, K.T_DROLL] = np.gradient(roll, dy)
+    arr = np.zeros((n, W.N_TABLE_COLS))
+    arr[:, W.T_LIFT] = lift
+    arr[:, W.T_ROLL] = roll
+    arr[:, W.T_DLIFT] = np.gradient(lift, dy)
+    arr[:, W.T_DROLL] = np.gradient(roll, dy)
     if symmetric:   # np.gradient's central differences are mirror-exact; pin the centre node
-        arr[i0, K.T_DLIFT] = 0.0
+        arr[i0, W.T_DLIFT] = 0.0
     for s, side in enumerate(("left", "right")):
         for j, col in enumerate(cols[side]):
-            arr[:, K.T_SIDE + s * K.T_PER_SIDE + j] = col
+            arr[:, W.T_SIDE + s * W.T_PER_SIDE + j] = col
         for slot in range(2):
-            c0 = K.T_ELASTIC + (2 * s + slot) * K.T_PER_POINT
-            arr[:, c0:c0 + K.T_E_DGAP] = slots[side][:, slot, :]
+            c0 = W.T_ELASTIC + (2 * s + slot) * W.T_PER_POINT
+            arr[:, c0:c0 + W.T_E_DGAP] = slots[side][:, slot, :]
             gap = slots[side][:, slot, 0]
             # node slopes of the gap where the point exists on both neighbours (else flat: an
             # absent point's gap is a placeholder, far from any contact)
             dgap = np.gradient(gap, dy)
             near = gap < 1e-2
             ok = near & np.concatenate([[True], near[:-1]]) & np.concatenate([near[1:], [True]])
-            arr[:, c0 + K.T_E_DGAP] = np.where(ok, dgap, 0.0)
+            arr[:, c0 + W.T_E_DGAP] = np.where(ok, dgap, 0.0)
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise RailhuntInputError(f"contact table has a non-finite value at y = {y[bad[0]]:.5f} m")
@@ -207,7 +206,6 @@ def contact_kernel_table(spec, formulation, desc, wheel_load, cache=True):
 
 
 def _resolve(desc, name):
-    from pathlib import Path
     p = Path(name)
     if not p.is_absolute() and desc.base is not None and (desc.base / p).is_file():
         return str(desc.base / p)
@@ -265,15 +263,15 @@ def conical_table(conicity, wheel_radius, half_gauge, f11, f22, f23, f33, y_max,
     """
     n = 2 * int(round(y_max / dy)) + 1
     y = (np.arange(n) - n // 2) * dy
-    arr = np.zeros((n, K.N_TABLE_COLS))
+    arr = np.zeros((n, W.N_TABLE_COLS))
     for s, sgn in enumerate((1.0, -1.0)):
-        b = K.T_SIDE + s * K.T_PER_SIDE
-        arr[:, b + K.T_RADIUS] = wheel_radius + sgn * conicity * y
-        arr[:, b + K.T_LEVER] = half_gauge
-        arr[:, b + K.T_F11] = f11
-        arr[:, b + K.T_F22] = f22
-        arr[:, b + K.T_F23] = f23
-        arr[:, b + K.T_F33] = f33
+        b = W.T_SIDE + s * W.T_PER_SIDE
+        arr[:, b + W.T_RADIUS] = wheel_radius + sgn * conicity * y
+        arr[:, b + W.T_LEVER] = half_gauge
+        arr[:, b + W.T_F11] = f11
+        arr[:, b + W.T_F22] = f22
+        arr[:, b + W.T_F23] = f23
+        arr[:, b + W.T_F33] = f33
         for slot in range(2):                # no elastic points: every gap far open
-            arr[:, K.T_ELASTIC + (2 * s + slot) * K.T_PER_POINT + K.T_E_GAP] = 1.0
+            arr[:, W.T_ELASTIC + (2 * s + slot) * W.T_PER_POINT + W.T_E_GAP] = 1.0
     return arr, float(y[0]), float(dy), float(y[-1] - dy)

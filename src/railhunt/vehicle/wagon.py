@@ -6,7 +6,6 @@ parameters, its contact table, the carbody map and the mechanical energy of its 
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

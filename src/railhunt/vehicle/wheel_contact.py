@@ -17,16 +17,15 @@ from __future__ import annotations
 import math
 
 import numba
-import numpy as np
 
 from railhunt.contact.creep import shen_hedrick_elkins
+from railhunt.vehicle.layout import AUX_PER_WHEEL     # per-wheel outputs (layout.WHEEL_AUX)
 
 RIGID = 0
 ELASTIC = 1
 TABLE_REFERENCE = 2
 FORMULATIONS = {"rigid": RIGID, "elastic": ELASTIC, "table_reference": TABLE_REFERENCE}
 
-AUX_PER_WHEEL = 10       # per-wheel outputs (railhunt.vehicle.layout.WHEEL_AUX)
 
 # --- contact-table columns (SI) -------------------------------------------------------------------
 T_LIFT, T_ROLL, T_DLIFT, T_DROLL = 0, 1, 2, 3
