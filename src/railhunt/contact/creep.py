@@ -125,7 +125,9 @@ def shen_hedrick_elkins(xi_x, xi_y, xi_sp, normal_force, nominal_force,
     fx = f11 * xi_x                           # seed eq. (2)
     fy = f22 * xi_y + f23 * xi_sp             # seed eq. (2)
     mz = -f23 * xi_y + f33 * xi_sp            # seed eq. (1)
-    resultant = math.hypot(fx, fy)            # seed eq. (5)
+    # seed eq. (5); sqrt, not math.hypot: forces are far from overflow, and glibc's hypot cost
+    # 10 % of a vehicle's right-hand side
+    resultant = math.sqrt(fx * fx + fy * fy)
     eps = saturation_coefficient(resultant, mu * normal_force)   # seed eq. (4)
     if saturate_spin:
         mz = eps * mz

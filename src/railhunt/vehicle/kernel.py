@@ -217,8 +217,12 @@ def _relative_motion(work, uo, vo, a, bo, pax, pay, paz, pbx, pby, pbz):
 
 
 # error_model numpy: a division by zero gives inf/nan (the integrators stop on a non-finite state)
-# instead of a branch and a raise at every division (measured 2–6 % of an evaluation)
-@numba.njit(cache=True, error_model="numpy")
+# instead of a branch and a raise at every division (measured 2–6 % of an evaluation).
+# _nrt=False: the kernel allocates nothing, so it needs no reference counts; with them numba
+# emits an atomic incref/decref for every array handed to an inlined helper inside a branch,
+# which its pruning pass cannot remove (numba issues #2345, #2350) — measured 30–40 % of an
+# evaluation (perf: lock incq/decq in NRT_incref/NRT_decref), 3.55 → 2.44 µs on the rigid Y25.
+@numba.njit(cache=True, error_model="numpy", _nrt=False)
 def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tsv, aux, work, ref, iw, rw, bb, blk, ie, re, jr, ji,
                  qpairs, tsp):
     """Evaluate dx/dt of an assembled vehicle and its auxiliary outputs.
@@ -620,14 +624,14 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tsv, aux, work, ref, iw, 
     aux[int(g[G_AUX_SPEED])] = V
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)     # allocates nothing (see vehicle_eval)
 def vehicle_rhs(t, x, dxdt, args):
     """Right-hand side in the solver contract ``rhs(t, x, dxdt, args)`` (railhunt.solver)."""
     vehicle_eval(t, x, dxdt, args[0], args[1], args[2], args[3], args[4], args[5], args[6], args[7], args[8],
                  args[9], args[10], args[11], args[12], args[13], args[14], args[15], args[16], args[17], args[18])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)     # allocates nothing (see vehicle_eval)
 def vehicle_friction_hook(rhs, t, x, dxdt, args):
     """Step hook of the split scheme (railhunt.solver.rk4_hooked): solve the friction states
     implicitly at the end of a step, write them into x, and dx/dt at the new x into dxdt."""
@@ -654,14 +658,14 @@ def vehicle_friction_start(t, x, args):
     g[P_FRICTION_MODE] = FRICTION_STAGE
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)     # allocates nothing (see vehicle_eval)
 def vehicle_rate_start(t, x, args):
     """Start of a plain-RK4 run (the solvers' ``start`` contract): friction states integrated
     with the rate law of seed eq. (6)."""
     args[0][P_FRICTION_MODE] = FRICTION_RATE
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, _nrt=False)     # allocates nothing (see vehicle_eval)
 def vehicle_check(t, x, args):
     """Stop code: derailment (|y| beyond the contact table) or an unloaded rigid wheel; 0 = fine."""
     aux = args[6]
