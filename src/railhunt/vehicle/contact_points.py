@@ -250,16 +250,23 @@ def elastic_equilibrium(slots_left, slots_right, roll, load, tol=1e-13, max_iter
 
 
 def _single_point_sink(slots_left, slots_right, roll, load, normals):
-    """Sink (Δz, Δφ) of the wheelset if each point carried its wheel's load alone, blended by the
-    points' shares of the actual load.
+    """Reference height (Δz, Δφ) taken out of the loaded wheelset's potential height.
 
-    For point j of a wheel alone to carry the vertical load W/2 it needs N_j = W/(2 n_z,j), the
-    Hertz approach δ_j = (N_j/C_j)^(2/3) beyond its gap g_j, i.e. a vertical motion of the wheel
-    at that point of −(g_j + δ_j)/n_z,j. With the points' shares w_j = N_j / ΣN of the shared
-    equilibrium (:func:`elastic_equilibrium`), each wheel's Σ_j w_j (Δz + Δφ e_j) = Σ_j w_j
-    (−(g_j + δ_j)/n_z,j), e_j the roll lever of point j, fixes (Δz, Δφ). Where one point carries
-    the load this is the shared equilibrium itself; across a jump it moves continuously from one
-    point's sink to the other's.
+    A wheel's potential under its vertical load W/2 is (W/2) h + E: its height h and the Hertz
+    energy its points store, E = Σ_j (2/5) N_j δ_j (∫ C δ^1.5 dδ; Johnson, Contact Mechanics
+    §4.2), so its potential height is h + 2E/W. For point j of a wheel alone to carry W/2 it
+    needs N_j = W/(2 n_z,j) and the approach δ_j = (N_j/C_j)^(2/3), i.e. a vertical motion of the
+    wheel at that point of −δ_j/n_z,j and the stored energy (2/5) N_j δ_j: a potential height
+    −δ_j/n_z,j + (2/5) δ_j/n_z,j that depends only on that point's angle and Hertz constant.
+    With the points' shares w_j = N_j / ΣN of the shared equilibrium (:func:`elastic_equilibrium`)
+    each wheel's reference is Σ_j w_j (that height) − 2E/W (E of the shared points), and
+    Σ_j w_j (Δz + Δφ e_j) = reference, e_j the roll lever of point j, fixes (Δz, Δφ). Where one
+    point carries the load the reference is the shared equilibrium's own potential height, so the
+    loaded table is the rigid one there; across a jump the gap the second point closes is not
+    taken out (closing it is what spreads the jump), and the energy term makes −W·lift' the
+    loaded wheelset's lateral normal force (virtual work): issue 7 measured +0.86 kN/mm (an
+    outward force) at the centre of the tread jump when the gap was taken out with the sink,
+    against −1.5 kN/mm of the elastic formulation (docs/seed-comparison.md §1).
     """
     n = roll.size
     a = np.zeros((n, 2, 2))
@@ -268,11 +275,16 @@ def _single_point_sink(slots_left, slots_right, roll, load, normals):
         ny, nz, ry, rz = _wheel_pose_terms(slots, roll, sgn)
         e = sgn * (ry - ny / nz * rz)            # vertical motion of the point per unit roll
         share = normals[:, w] / np.sum(normals[:, w], axis=1)[:, None]
-        delta = (0.5 * load / nz / slots[..., 8]) ** (2.0 / 3.0)
-        sink = -(np.minimum(slots[..., 0], 1e-3) + delta) / nz
+        alone = 0.5 * load / nz
+        delta = (alone / slots[..., 8]) ** (2.0 / 3.0)
+        sink = -delta / nz
+        # stored Hertz energy per unit of the wheel's load: alone, and shared as it is
+        energy_alone = 0.4 * delta / nz
+        hertz = np.maximum(slots[..., 8], 1e-300)
+        energy_shared = 0.4 * np.sum(normals[:, w] * (normals[:, w] / hertz) ** (2.0 / 3.0), axis=1) / (0.5 * load)
         a[:, w, 0] = 1.0
         a[:, w, 1] = np.sum(share * e, axis=1)
-        rhs[:, w] = np.sum(share * sink, axis=1)
+        rhs[:, w] = np.sum(share * (sink + energy_alone), axis=1) - energy_shared
     sol = np.linalg.solve(a, rhs[..., None])[..., 0]
     return sol[:, 0], sol[:, 1]
 
@@ -329,7 +341,8 @@ def elastic_equilibrium_table(slots_left, slots_right, lift, roll, load, nominal
         c["lever"] = np.sum(w11 * slots[..., 3], axis=1)
         c["angle"] = np.arctan2(np.sum(nf * np.sin(slots[..., 2]), axis=1), np.sum(nf * np.cos(slots[..., 2]), axis=1))
         cols[side] = c
-    # Only the sharing of the load between two points spreads a jump; the sink of a single point
-    # (its Hertz approach, which on a flange varies quickly with the angle) is taken out again, so
-    # that away from the jumps the table is the rigid one and its normal the rail's (eqs. §W1)
+    # Only the sharing of the load between two points spreads a jump; the potential height of a
+    # single point (its Hertz approach and stored energy, which on a flange vary quickly with the
+    # angle) is taken out again, so that away from the jumps the table is the rigid one and its
+    # normal the rail's (eqs. §W1), and across a jump −W·lift' is the shared points' lateral force
     return lift + dz - ref_z, roll + dphi - ref_phi, cols
