@@ -305,6 +305,8 @@ class SaddleNodeResult:
     def plot(self, **kwargs):
         from railhunt.plots import hunting as plots_hunting
 
+        if self.ramp is None:
+            raise ValueError(f"no ramp was run ({self.message})")
         return plots_hunting.plot_ramp(self, **kwargs)
 
 
@@ -425,60 +427,231 @@ def refine_resolution(duration: float) -> float:
     return math.pi ** 2 / duration ** 2
 
 
-def upper_saddle_node(params: WagonParameters | None = None, *, sweep: LimitCycleResult | None = None,
-                      lo: float | None = None, hi: float | None = None, perturb_y: float = 0.005,
-                      rate: float = 0.02, settle: float = 25.0, refine_tol: float = 0.1,
-                      refine_duration: float = 25.0, method: str = "rk4_split",
-                      model: WagonModel | None = None, progress=None) -> SaddleNodeResult:
-    """The second saddle node: where a perturbed wagon jumps to the large limit cycle.
+#: Upper end of the speeds searched [m/s]: the linear stability's grid and the small cycle's ramp
+#: (the seed's sweep ends at 57 m/s, its divergence at 56.3 m/s).
+V_MAX = 60.0
 
-    Seed §4.1: perturbed runs at constant speeds show a jump of the amplitude (25 m/s; refined to
-    24.1 m/s). The bracket [lo, hi] is the sweep interval with the largest rise of the wheelsets'
-    oscillation above the hunting onset (or given). A ramp up at ``rate`` from ``lo`` (after
-    ``settle`` seconds on the small attractor) gives a first estimate; constant-speed perturbed runs
-    and bisection refine it: "large" when the wheelset oscillation over the last 5 s exceeds the
-    mean of the two levels of the bracket.
+
+def _flange_onset(model) -> float:
+    from railhunt.studies.formulations import flange_contact_onset
+
+    return flange_contact_onset(model)
+
+
+def _reaches_flange(r, onset: float, last: float = 5.0) -> bool:
+    """A run is on the large cycle: a wheelset's |y| over the last seconds reaches flange contact
+    (``onset`` [m], :func:`railhunt.studies.formulations.flange_contact_onset`), or it stopped
+    (a rigid wheelset meeting the flange unloads a wheel; a derailment; a divergence)."""
+    if r.status != "ok":
+        return True
+    w = r.window(last)
+    return max(float(np.max(np.abs(r.lateral(f"wheelset{i}")[w]))) for i in range(1, 5)) >= onset
+
+
+def jump_bracket(sweep: LimitCycleResult, onset: float) -> tuple[str, float, float, str]:
+    """Where a sweep of perturbed runs reaches the large cycle, and from what.
+
+    The large cycle is the flange cycle (seed §4.1: wheelsets at about 6 mm at 22 m/s): the
+    wheelsets' max |y| reaches flange contact (``onset`` [m]) or the run stopped there. Returns
+    (kind, lo, hi, why):
+
+    - ``"small"``: at ``lo`` the wagon hunts on a cycle below the flange and at the next speed
+      ``hi`` it is on the large cycle: the seed's jump, bracketed by the sweep.
+    - ``"rest"``: below the first large-cycle speed ``hi`` the perturbed wagon comes to rest
+      (``lo``): it reaches the large cycle directly from rest, there is no small cycle in the
+      sweep to jump from; the small cycle, if any, is born where the centred run loses stability.
+    - ``"none"``: no speed of the sweep reaches the large cycle (lo, hi = the sweep's range).
+    """
+    v = sweep.speeds
+    amp = np.vstack([sweep.amplitude(f"wheelset{i}") for i in range(1, 5)])
+    stopped = np.array([str(s) != "ok" for s in sweep.dataset["status"].values])
+    large = stopped | (np.nanmax(np.where(np.isfinite(amp), amp, -np.inf), axis=0) >= onset)
+    hunting = sweep.wheelset_oscillation() > HUNTING_THRESHOLD
+    k = np.nonzero(large)[0]
+    if k.size == 0:
+        return "none", float(v[0]), float(v[-1]), (f"no run of the sweep ({v[0]:g}–{v[-1]:g} m/s) reaches flange "
+                                                   f"contact ({1e3 * onset:.2f} mm)")
+    k = int(k[0])
+    if k > 0 and hunting[k - 1]:
+        return "small", float(v[k - 1]), float(v[k]), ""
+    lo = float(v[k - 1]) if k > 0 else math.nan
+    return "rest", lo, float(v[k]), (f"the perturbed wagon reaches the large cycle directly from rest "
+                                     f"(at rest at {lo:g}, on the large cycle at {v[k]:g} m/s)")
+
+
+def upper_saddle_node(params: WagonParameters | None = None, *, sweep: LimitCycleResult | None = None,
+                      lo: float | None = None, hi: float | None = None, linear=None, v_max: float = V_MAX,
+                      perturb_y: float = 0.005, small_perturb_y: float = 1e-4, rate: float = 0.02,
+                      settle: float = 25.0, refine_tol: float = 0.1, refine_duration: float = 25.0,
+                      escape_duration: float = 120.0, method: str = "rk4_split", model: WagonModel | None = None,
+                      progress=None) -> SaddleNodeResult:
+    """The second saddle node: where the small hunting cycle ends and the wagon jumps to the large one.
+
+    Seed §4.1: perturbed runs at constant speeds hunt on a small cycle from 20.9 m/s and jump to
+    the large cycle at 25 m/s (refined to 24.1 m/s). The large cycle is the flange cycle
+    (:func:`jump_bracket`). Where the sweep shows that jump (a small cycle at one speed, the large
+    one at the next; or a bracket [lo, hi] given), a ramp up at ``rate`` from ``lo`` (after
+    ``settle`` seconds from the perturbation ``perturb_y``) estimates it and constant-speed
+    perturbed runs refine it by bisection.
+
+    Where the perturbed wagon goes from rest straight to the large cycle (the corrected Y25: a
+    5 mm perturbation, from 26 m/s), the sweep has no small cycle to jump from and the speed is
+    the onset of hunting (:func:`hunting_onset`). The small cycle is then the one born where the
+    centred run loses stability, at the linear critical speed (``linear``, a
+    :class:`~railhunt.dynamics.linear.LinearStabilityResult`; computed if not given): the ramp
+    starts 1 m/s above it from the small perturbation ``small_perturb_y`` (on the tread) and
+    runs up to ``v_max``; the jump is where the wheelsets first reach the flange. The fold behind
+    it is found from the escape times T of constant-speed runs started on the small cycle below
+    the ramp's jump (each at most ``escape_duration`` [s]): past a fold 1/T² grows linearly with
+    the speed (Strogatz 2015, §4.3) and the fold is where it reaches zero. If
+    the centred run is stable up to ``v_max``, or the small cycle survives the ramp, there is no
+    jump below ``v_max`` and the result says so (status "none", the ramp kept).
     """
     model = model or WagonModel(params or load_parameters())
+    onset = _flange_onset(model)
     if lo is None or hi is None:
         if sweep is None:
             raise RailhuntInputError("upper_saddle_node needs a sweep or a bracket lo, hi [m/s]")
-        v = sweep.speeds
-        w = sweep.wheelset_oscillation()
-        onset = sweep.onset_speed()
-        ok = np.isfinite(w)
-        rise = np.where(ok[1:] & ok[:-1] & (v[:-1] >= onset), np.diff(w), -np.inf)
-        if not np.any(np.isfinite(rise)) or np.max(rise) <= 0:
-            return SaddleNodeResult("jump", math.nan, math.nan, math.nan, None, status="failed",
-                                    message="failed: no rise of the amplitude in the sweep")
-        k = int(np.argmax(rise))
-        lo, hi = float(v[k]), float(v[k + 1])
-    small = _wheel_oscillation(simulate(model=model, speed=lo, duration=refine_duration, perturb_y=perturb_y,
-                                        method=method))
-    large = _wheel_oscillation(simulate(model=model, speed=hi, duration=refine_duration, perturb_y=perturb_y,
-                                        method=method))
-    level = 0.5 * (small + large)
-    if not large > small + HUNTING_THRESHOLD:
-        return SaddleNodeResult("jump", math.nan, math.nan, math.nan, None, status="failed",
-                                message=f"failed: no jump between {lo:g} and {hi:g} m/s")
-    t_ramp = (hi + 1.0 - lo) / rate
-    ramp = simulate(model=model, speed=[(0.0, lo), (settle, lo), (settle + t_ramp, hi + 1.0)],
-                    duration=settle + t_ramp, perturb_y=perturb_y, method=method, progress=progress, chunk=5.0)
-    env = _wheel_envelope(ramp, 1.0) if ramp.status == "ok" else np.zeros(ramp.t.size)
-    above = np.nonzero((ramp.t > settle) & (env > level))[0]
-    v_ramp = float(ramp.speed[above[0]]) if above.size else math.nan
+        kind, lo, hi, why = jump_bracket(sweep, onset)
+    else:
+        kind, why = "small", ""
+    if kind == "small":
+        return _jump_from_the_sweep(model, lo, hi, onset, perturb_y, rate, settle, refine_tol, refine_duration,
+                                    method, progress)
+    return _jump_of_the_small_cycle(model, why, linear, v_max, onset, small_perturb_y, rate, settle, refine_tol,
+                                    escape_duration, method, progress)
+
+
+def _ramp_up(model, v0, v1, rate, settle, method, progress, **start):
+    t_ramp = (v1 - v0) / rate
+    return simulate(model=model, speed=[(0.0, v0), (settle, v0), (settle + t_ramp, v1)], duration=settle + t_ramp,
+                    method=method, progress=progress, chunk=5.0, **start)
+
+
+def _ramp_jump_speed(ramp, settle: float, onset: float) -> float:
+    """Speed [m/s] at which a ramp's wheelsets first reach flange contact after ``settle`` [s]
+    (a ramp that stopped: its last speed); NaN if they never do."""
+    ok = ramp.t > settle
+    y = np.max(np.abs(np.vstack([ramp.lateral(f"wheelset{i}") for i in range(1, 5)])), axis=0)
+    above = np.nonzero(ok & (y >= onset))[0]
+    if above.size:
+        return float(ramp.speed[above[0]])
+    return float(ramp.speed[-1]) if ramp.status != "ok" else math.nan
+
+
+def _jump_from_the_sweep(model, lo, hi, onset, perturb_y, rate, settle, refine_tol, refine_duration, method,
+                         progress):
+    ramp = _ramp_up(model, lo, hi + 1.0, rate, settle, method, progress, perturb_y=perturb_y)
+    v_ramp = _ramp_jump_speed(ramp, settle, onset)
     evals = []
 
     def stays_small(v):
         r = simulate(model=model, speed=float(v), duration=refine_duration, perturb_y=perturb_y, method=method)
-        big = r.status != "ok" or _wheel_oscillation(r) > level
+        big = _reaches_flange(r, onset)
         evals.append((float(v), bool(big)))
         return not big
 
     return _bisected("jump", stays_small, lo, hi, refine_tol, refine_duration, ramp_estimate=v_ramp, ramp=ramp,
                      evals=evals, fallback=f"jump near {v_ramp:.2f} m/s, refinement not bracketed",
-                     describe=lambda v, u: f"a {1e3 * perturb_y:g} mm perturbation reaches the large limit cycle "
-                                           f"above {speed_pm(v, u)} (ramp up at {rate:g} m/s²: {v_ramp:.2f} m/s)")
+                     describe=lambda v, u: f"a {1e3 * perturb_y:g} mm perturbation jumps from the small to the "
+                                           f"large (flange) cycle at {speed_pm(v, u)} (ramp up at {rate:g} m/s²: "
+                                           f"{v_ramp:.2f} m/s)")
+
+
+def _jump_of_the_small_cycle(model, why, linear, v_max, onset, small_perturb_y, rate, settle, refine_tol,
+                             escape_duration, method, progress):
+    if linear is None:
+        linear = linear_stability(model=model, v_hi=v_max)
+    v_lin = float(getattr(linear, "critical_speed", math.nan))
+    lead = why + "; " if why else ""
+    if not (math.isfinite(v_lin) and v_lin + 1.0 < v_max):
+        return SaddleNodeResult("jump", math.nan, math.nan, math.nan, None, status="none",
+                                message=f"none: {lead}the centred run is stable up to {v_max:g} m/s, so no small "
+                                        f"cycle is born below it and there is no jump to search")
+    v0 = v_lin + 1.0
+    ramp = _ramp_up(model, v0, v_max, rate, settle, method, progress, perturb_y=small_perturb_y)
+    v_ramp = _ramp_jump_speed(ramp, settle, onset)
+    what = (f"{lead}the small cycle born at the linear critical speed {v_lin:.2f} m/s (ramp up at {rate:g} m/s² "
+            f"from {v0:.2f} m/s, {1e3 * small_perturb_y:g} mm perturbation)")
+    if not math.isfinite(v_ramp):
+        return SaddleNodeResult("jump", math.nan, math.nan, math.nan, ramp, status="none",
+                                message=f"none: {what} survives up to {v_max:g} m/s without reaching the flange")
+    # The ramp lags the fold: the cycle escapes after it, and just past a fold it lingers for
+    # T ≈ π/sqrt(c (V − V_fold)) (Strogatz 2015, §4.3). On the Y25 c is small (measured: from the
+    # ramp's states the cycle escapes after 29, 34, 42 and 150 s at 54.8, 54.5, 54.0 and 53.0 m/s,
+    # c ≈ 0.006 1/(s m/s)), so a constant-speed run of 25 s cannot tell a cycle from one lingering
+    # 2 m/s past its fold. Instead: escape times of runs started on the cycle (the ramp's state as it
+    # passed that speed, at most 2 s before its jump: near its end the cycle's basin is thin), going
+    # down from the ramp's jump in steps until one survives ``escape_duration``, and the fold where
+    # the line 1/T² = (c/π²)(V − V_fold) through them reaches zero.
+    k_jump = int(np.nonzero(ramp.speed >= v_ramp)[0][0])
+    k_last = max(0, int(np.searchsorted(ramp.t, ramp.t[k_jump] - 2.0)))
+    escapes, evals = {}, []
+
+    def escapes_at(v):
+        k = min(int(np.searchsorted(ramp.speed, v)), k_last)
+        t_esc = _escape_time(model, v, ramp.states[k], escape_duration, onset, method)
+        evals.append((float(v), math.isfinite(t_esc)))
+        if math.isfinite(t_esc):
+            escapes[float(v)] = t_esc
+        return math.isfinite(t_esc)
+
+    hi, v = math.nan, v_ramp - 0.25
+    while v > v0 and escapes_at(v):
+        hi, v = v, v - 0.5
+    if not math.isfinite(hi) or v <= v0:
+        return SaddleNodeResult("jump", v_ramp, math.nan, v_ramp, ramp, evaluations=evals, status="unrefined",
+                                message=f"unrefined: {what} jumps to the large cycle near {v_ramp:.2f} m/s (ramp); "
+                                        + ("it does not escape 0.25 m/s below" if not math.isfinite(hi) else
+                                           f"it escapes at every speed down to {v0:.2f} m/s"))
+    lo = v
+    while hi - lo > refine_tol:
+        mid = 0.5 * (lo + hi)
+        if escapes_at(mid):
+            hi = mid
+        else:
+            lo = mid
+    return _fold_from_escapes(escapes, lo, hi, escape_duration, ramp, v_ramp, evals, what)
+
+
+def _escape_time(model, speed, x0, duration, onset, method, segment: float = 10.0) -> float:
+    """Time [s] until a run at constant ``speed`` from ``x0`` first reaches flange contact (or
+    stops); inf if it does not within ``duration``. Runs in segments and ends at the escape."""
+    t0, x = 0.0, np.asarray(x0, dtype=float)
+    while t0 < duration - 1e-9:
+        d = min(segment, duration - t0)
+        r = simulate(model=model, speed=float(speed), duration=d, x0=x, method=method)
+        y = np.max(np.abs(np.vstack([r.lateral(f"wheelset{i}") for i in range(1, 5)])), axis=0)
+        hit = np.nonzero(y >= onset)[0]
+        if hit.size:
+            return t0 + float(r.t[hit[0]])
+        if r.status != "ok":
+            return t0 + float(r.t[-1])
+        t0 += d
+        x = r.states[-1]
+    return math.inf
+
+
+def _fold_from_escapes(escapes: dict, lo: float, hi: float, duration: float, ramp, v_ramp, evals,
+                       what) -> SaddleNodeResult:
+    """The fold bracketed by the highest speed whose run survived ``duration`` (``lo``) and the lowest
+    that escaped (``hi``), widened by the resolution of a survival of that length: past the fold
+    1/T² = (c/π²)(V − V_fold), c from the two longest escapes (nearest the fold, where that law
+    holds), so a run of T = ``duration`` survives up to π²/(c T²) past the fold."""
+    near = sorted(escapes.items(), key=lambda e: -e[1])[:2]
+    (v1, t1), (v2, t2) = near if len(near) == 2 else (near[0], near[0])
+    slope = (1.0 / t1 ** 2 - 1.0 / t2 ** 2) / (v1 - v2) if v1 != v2 else math.nan
+    c = math.pi ** 2 * slope if slope > 0 else math.nan
+    resolution = math.pi ** 2 / (c * duration ** 2) if math.isfinite(c) else hi - lo
+    speed = 0.5 * (lo + hi) - 0.5 * resolution
+    unc = 0.5 * (hi - lo) + 0.5 * resolution
+    listed = ", ".join(f"{t:.0f} s at {v:.2f}" for v, t in sorted(escapes.items(), reverse=True))
+    return SaddleNodeResult("jump", float(speed), float(unc), v_ramp, ramp, bracket=(float(lo - resolution), float(hi)),
+                            evaluations=evals,
+                            message=f"ok: {what} ends at a fold at {speed_pm(speed, unc)}: started on it, the wagon "
+                                    f"escapes to the large (flange) cycle after {listed} m/s and stays on the small one "
+                                    f"{duration:g} s at {lo:.2f} m/s (bottleneck 1/T² ∝ V − V_fold, "
+                                    f"c = {c:.2g} 1/(s m/s)); the ramp jumped at {v_ramp:.2f} m/s")
 
 
 def _wheel_oscillation(r, last: float = 5.0) -> float:
@@ -635,7 +808,9 @@ def critical_speeds(params: WagonParameters | None = None, *, sweep_speeds=None,
     2. A coarse perturbed sweep (default 10 … 30 m/s by 1; by 2 with ``quick``) for the hunting
        onset, the jump bracket and the hunting frequency (limit cycle at the lowest hunting speed).
     3. The first saddle node by ramping down from 30 m/s (seed: 0.02 m/s²) and bisection.
-    4. The second saddle node from the sweep's jump, a ramp up and bisection.
+    4. The second saddle node (:func:`upper_saddle_node`): from the sweep's jump, or, where the
+       perturbed wagon goes from rest straight to the large cycle, where the small cycle born at
+       the linear critical speed ends; a ramp up and bisection.
     5. The onset of hunting of the perturbed wagon, refined by bisection.
     """
     p = params or load_parameters()
@@ -649,15 +824,20 @@ def critical_speeds(params: WagonParameters | None = None, *, sweep_speeds=None,
     ncs = nonlinear_critical_speed(model=model, rate=0.05 if quick else 0.02,
                                    refine_tol=0.25 if quick else 0.1,
                                    refine_duration=20.0 if quick else 30.0)
-    up = upper_saddle_node(model=model, sweep=sw, refine_tol=0.25 if quick else 0.1,
-                           refine_duration=20.0 if quick else 25.0, rate=0.05 if quick else 0.02)
+    # the second saddle node's ramp may have to cross the ~20 m/s from the linear critical speed
+    # to the small cycle's end (upper_saddle_node): faster than the ramp down, refined the same way
+    up = upper_saddle_node(model=model, sweep=sw, linear=lin, refine_tol=0.25 if quick else 0.1,
+                           refine_duration=20.0 if quick else 25.0, rate=0.2 if quick else 0.05,
+                           escape_duration=60.0 if quick else 120.0)
     onset = hunting_onset(model=model, sweep=sw, refine_tol=0.25 if quick else 0.1,
                           refine_duration=20.0 if quick else 25.0)
     osc = sw.wheelset_oscillation()
     f = sw.dataset["frequency_hz"].values
     hunting = np.nonzero((osc > HUNTING_THRESHOLD) & np.isfinite(f))[0]
     freq = float(f[hunting[0]]) if hunting.size else math.nan
-    status = "ok" if all(r.status == "ok" for r in (ncs, up)) and lin.status in ("ok", "stable") else "partial"
+    # "none": the search covered the physical range and found no second saddle node (a result)
+    status = ("ok" if ncs.status == "ok" and up.status in ("ok", "none") and lin.status in ("ok", "stable")
+              else "partial")
     res = CriticalSpeedResult(lin, ncs, up, sw, freq, status=status, onset=onset)
     res.message = (f"{status}: linear {speed_text(lin.critical_speed, 2)}, nonlinear "
                    f"{speed_text(ncs.speed, 2)}, upper saddle node {speed_text(up.speed, 2)}")
