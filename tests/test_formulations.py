@@ -3,13 +3,13 @@
 Issue 7: "The two formulations agree ... below flange contact, on the hunting frequency and
 amplitude (5 %)". The default wagon has two kinds of cycle below flange contact
 (docs/seed-comparison.md §1): a small one just above each formulation's linear critical speed
-(0.2 mm; rigid 36.7 m/s, elastic 39.8 m/s) and, in a narrow speed window below the onset of the
-flange cycle, one of 2.5–4.4 mm. On both the formulations agree on the frequency, not on the
-amplitude at a given speed. The small cycle's amplitude is not a matter of the load at which the
-rigid table spreads the tread's contact-point jump near y = ±0.25 mm (rigid at 0.75–2 × the static
-load: 0.22–0.27 mm; elastic 0.16–0.18 mm), though the rigid linear critical speed is (29.0, 36.7
-and 45.2 m/s at 0.5, 1 and 2 ×); it lies in how the two represent the tread's two-point contact
-(one blended point against two points with their own creep forces), left to the kernel.
+(0.2 mm) and, in a narrow speed window below the onset of the flange cycle, one of 2.5–4.4 mm.
+On the small cycle the frequencies agree; the amplitudes agree within 5 % where both formulations
+model the same physics (creep saturation out of the way), and differ by 14 % at μ = 0.3 because
+the elastic wheel's two tread points roll at different radii and saturate each other, which one
+blended point cannot do. The quasi-static checks below find both from the kernel's own
+right-hand side, and the defect that made it 24 % (the loaded rigid table's gravitational force
+pointed outward at the centre of the tread jump).
 """
 import math
 
@@ -17,8 +17,9 @@ import matplotlib
 import numpy as np
 import pytest
 
-from railhunt.studies.formulations import (FLANGE_ANGLE, compare_formulations, flange_contact_onset,
-                                           hunting_frequency)
+from railhunt.studies.formulations import (FLANGE_ANGLE, FORMULATIONS, compare_formulations, flange_contact_onset,
+                                           hunting_frequency, quasi_static_contact)
+from railhunt.vehicle.parameters import load_parameters
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import wheel_contact as W
 from railhunt.vehicle.wagon import WagonModel
@@ -32,7 +33,7 @@ def models():
 @pytest.fixture(scope="module")
 def micro(models):
     # 42 m/s, both above their linear critical speed, from a 0.1 mm perturbation: each settles on
-    # a cycle of ~0.2 mm within 20 s (measured: rigid 0.237 mm, elastic 0.181 mm)
+    # a cycle of ~0.2 mm within 20 s (measured: rigid 0.210 mm, elastic 0.181 mm)
     return compare_formulations(42.0, perturb_y=1e-4, duration=40.0, last=10.0, models=models)
 
 
@@ -70,12 +71,81 @@ def test_small_cycle_below_the_flange_same_frequency(micro):
     assert r.relative_difference("frequency_hz") < 0.05, r.message
 
 
-@pytest.mark.xfail(strict=True, reason="issue 7 claim not met: on the 0.2 mm cycle at 42 m/s the rigid formulation's "
-                                       "wheelsets move 0.237 mm, the elastic one's 0.181 mm (24 %; bogies 18 %); "
-                                       "docs/seed-comparison.md §1")
-def test_small_cycle_below_the_flange_same_amplitude(micro):
-    assert micro.relative_difference("wheelset_oscillation") < 0.05, micro.message
-    assert micro.relative_difference("bogie_oscillation") < 0.05, micro.message
+def _with_mu(mu):
+    p = load_parameters().replace(**{"contact.friction_coefficient": mu})
+    return {f: WagonModel(p, formulation=f) for f in FORMULATIONS}
+
+
+# Wheelsets displaced by the small cycle's amplitudes (0.2 mm), on the nearly conformal tread whose
+# contact-point jump (raw table: near ±0.25 mm) both formulations spread by the static load.
+QS_Y = np.array([0.05, 0.1, 0.15, 0.2, 0.25, 0.3]) * 1e-3
+
+
+@pytest.fixture(scope="module")
+def quasi(models):
+    out = {("default", f): quasi_static_contact(m, QS_Y) for f, m in models.items()}
+    for mu in (3.0, 30.0):
+        for f, m in _with_mu(mu).items():
+            out[(mu, f)] = quasi_static_contact(m, QS_Y)
+    nocreep = {f: WagonModel(load_parameters(), formulation=f, creep=False) for f in FORMULATIONS}
+    for f, m in nocreep.items():
+        out[("no creep", f)] = quasi_static_contact(m, QS_Y)
+    return out
+
+
+def test_quasi_static_gravitational_force_agrees(quasi):
+    # With creep off the lateral contact force of a displaced wheelset is the normal forces' alone
+    # (the gravitational stiffness). Both formulations rest on the same loaded wheelset (rigid: its
+    # table, docs/equations.md §W1; elastic: its own Hertz points), so they must agree. Before the
+    # loaded table took out a lone point's potential height instead of its sink and gap, the rigid
+    # force pointed outward (+86 N at 0.1 mm, elastic −151 N). Measured now: within 0.1–4 %.
+    r, e = quasi[("no creep", "rigid")], quasi[("no creep", "elastic")]
+    assert np.all(np.abs(r["yaw_moment"].values) < 1e-6)        # the suspension adds no yaw moment
+    assert np.all(e["lateral_force"].values < 0)                   # restoring
+    rel = np.abs(r["lateral_force"].values / e["lateral_force"].values - 1)
+    assert np.all(rel < 0.05), rel
+
+
+def test_yaw_moment_differs_only_by_creep_saturation(quasi):
+    # The rolling-radius difference acts through the longitudinal creep forces' yaw moment. With the
+    # friction coefficient so large that Shen–Hedrick–Elkins does not saturate (μ = 30: linear
+    # creep), both formulations give the same moment (measured within 0.5 %): the rigid table's
+    # point carries the sum of the two points' f11·(1 − r/r0) (§W1). At μ = 0.3 the elastic wheel's
+    # two points roll at radii 0.46 mm apart: they are in opposite longitudinal creep of about
+    # ±Δr/(2 r0) ≈ 5e-4 even at y = 0, partly saturated, so the creep stiffness left for the
+    # hunting motion is lower (measured 10–15 % less moment; μ = 3: 1–2 %). One blended point per
+    # wheel cannot have that internal creep: a physical difference, not a defect.
+    ratio = {mu: quasi[(mu, "elastic")]["yaw_moment"].values / quasi[(mu, "rigid")]["yaw_moment"].values
+             for mu in ("default", 3.0, 30.0)}
+    assert np.all(np.abs(ratio[30.0] - 1) < 0.01), ratio[30.0]
+    assert np.all(ratio["default"] < ratio[3.0]) and np.all(ratio[3.0] < ratio[30.0] + 0.005)
+    assert np.all(ratio["default"] < 0.95)
+
+
+@pytest.fixture(scope="module")
+def micro_linear_creep():
+    # the same 42 m/s run with μ = 3: creepages of the 0.2 mm cycle stay in the linear range
+    return compare_formulations(42.0, perturb_y=1e-4, duration=40.0, last=10.0, models=_with_mu(3.0))
+
+
+def test_small_cycle_below_the_flange_same_amplitude_without_saturation(micro_linear_creep):
+    # Issue 7: below flange contact the formulations agree on the hunting frequency and amplitude
+    # within 5 %. They do where they model the same physics: with creep saturation out of the way
+    # (μ = 3), measured 3 % (wheelsets) and 2 % (bogies), frequency 0.3 %.
+    r = micro_linear_creep
+    assert r.status == "ok" and r.below_flange, r.message
+    for name in ("wheelset_oscillation", "bogie_oscillation", "frequency_hz"):
+        assert r.relative_difference(name) < 0.05, r.message
+
+
+def test_small_cycle_amplitude_at_the_default_friction(micro):
+    # At μ = 0.3 the elastic formulation's two points per wheel saturate each other
+    # (test_yaw_moment_differs_only_by_creep_saturation): its cycle is smaller. Measured 0.210 mm
+    # rigid, 0.181 mm elastic (14 %; bogies 11 %; 24 % and 18 % before the loaded table's
+    # gravitational force was made that of the loaded wheelset).
+    r = micro
+    assert r.value("wheelset_oscillation", "elastic") < r.value("wheelset_oscillation", "rigid")
+    assert 0.05 < r.relative_difference("wheelset_oscillation") < 0.2, r.message
 
 
 def test_the_mm_cycle_windows_do_not_overlap(models):

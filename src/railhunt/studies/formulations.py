@@ -28,7 +28,7 @@ from railhunt.vehicle.parameters import WagonParameters, load_parameters
 from railhunt.vehicle.wagon import WagonModel
 
 __all__ = ["FORMULATIONS", "FLANGE_ANGLE", "flange_contact_onset", "hunting_frequency", "FormulationComparison",
-           "compare_formulations"]
+           "compare_formulations", "quasi_static_contact"]
 
 FORMULATIONS = ("rigid", "elastic")
 #: Contact angle from which a point counts as a flange point [rad]: the tread's points of the
@@ -247,3 +247,69 @@ def compare_formulations(speed: float, params: WagonParameters | None = None, *,
     res.message = (f"{res.status} at {speed_g(speed)}: " + "; ".join(parts)
                    + f" (flange contact from {1e3 * onset:.2f} mm" + (", both below it" if below else "") + ")" + tail)
     return res
+
+
+def quasi_static_contact(model: WagonModel, ys, speed: float = 42.0):
+    """Contact yaw moment and lateral force on wheelsets displaced by y, from the kernel itself.
+
+    Every wheelset of the settled wagon is moved laterally by y (bogies and carbody centred, no
+    velocities); each wheelset's spin rate (and, elastic, its vertical position and roll) is then
+    solved so that their accelerations vanish: the wheelset rolls at its displaced position as
+    it would in a slow (quasi-static) passage of a hunting cycle. At that state the kernel's
+    right-hand side gives, for wheelset 1, the yaw moment I_z ψ̈ (the suspension exerts none on a
+    wheelset displaced without yaw: only the contact does; zero with creep off) — the longitudinal
+    creep forces of the rolling-radius difference, i.e. the effective conicity the formulation
+    sees — and its auxiliary outputs the lateral contact force (normal and creep forces; with
+    creep off the gravitational stiffness).
+
+    Parameters
+    ----------
+    model : WagonModel
+        Either formulation.
+    ys : array_like
+        Lateral displacements [m].
+    speed : float
+        [m/s].
+
+    Returns
+    -------
+    xarray.Dataset
+        ``yaw_moment`` (y) [N m] and ``lateral_force`` (y) [N] of wheelset 1's contact (track
+        frame), ``residual`` (y) [1/s²] the largest acceleration left in the solved coordinates;
+        attributes ``formulation``, ``speed_m_s``.
+    """
+    import xarray as xr
+    from scipy.optimize import least_squares
+
+    ys = np.atleast_1d(np.asarray(ys, dtype=float))
+    a = model.assembly
+    x0 = model.static_equilibrium(speed)
+    free, acc = [], []
+    for i in range(model.n_wheelsets):
+        iw = a.iw[i]
+        free.append(int(iw[K.IW_SPIN]))
+        acc.append(int(iw[K.IW_SPIN]))
+        if model.formulation == "elastic":
+            free += [int(iw[K.IW_Z]), int(iw[K.IW_ROLL])]
+            acc += [int(iw[K.IW_ZD]), int(iw[K.IW_ROLLD])]
+    iw, rw = a.iw[0], a.rw[0]
+    lat = [model.aux_index(f"wheelset1_{side}_lateral_force") for side in ("left", "right")]
+    out = np.zeros((ys.size, 3))
+    for k, y in enumerate(ys):
+        x = model.place_wheelsets(x0, y)
+
+        def residual(v):
+            xx = x.copy()
+            xx[free] = v
+            return model.rhs(0.0, xx, speed)[acc]
+
+        sol = least_squares(residual, x[free], x_scale=1e-3, xtol=1e-15, ftol=1e-15, gtol=1e-15)
+        x[free] = sol.x
+        d = model.rhs(0.0, x, speed)
+        out[k] = (d[iw[K.IW_YAWD]] * rw[K.RW_IZ], model.aux[lat[0]] + model.aux[lat[1]], np.max(np.abs(sol.fun)))
+    return xr.Dataset(
+        {"yaw_moment": ("y", out[:, 0], {"units": "N m", "long_name": "contact yaw moment on wheelset 1"}),
+         "lateral_force": ("y", out[:, 1], {"units": "N", "long_name": "lateral contact force on wheelset 1"}),
+         "residual": ("y", out[:, 2], {"units": "1/s2", "long_name": "largest acceleration left in the solved coordinates"})},
+        coords={"y": ("y", ys, {"units": "m", "long_name": "lateral displacement of every wheelset"})},
+        attrs={"formulation": model.formulation, "speed_m_s": float(speed)})
