@@ -122,6 +122,18 @@ def test_yaw_moment_differs_only_by_creep_saturation(quasi):
     assert np.all(ratio["default"] < 0.95)
 
 
+def test_linear_critical_speeds_agree_without_saturation():
+    # The centred wagon's eigenvalues (friction sticking): at μ = 0.3 the formulations differ
+    # (measured rigid 37.3, elastic 39.8 m/s) because the elastic wheel's two tread points are in
+    # opposite longitudinal creep already at y = 0 and partly saturated, which lowers the creep
+    # stiffness of the linearised motion; with μ = 3 they agree (measured 37.14 and 37.12 m/s).
+    from railhunt.studies.hunting import linear_stability
+
+    p = load_parameters().replace(**{"contact.friction_coefficient": 3.0})
+    v = {f: linear_stability(p, model=m, n_grid=30).critical_speed for f, m in _with_mu(3.0).items()}
+    assert abs(v["elastic"] / v["rigid"] - 1) < 0.01, v
+
+
 @pytest.fixture(scope="module")
 def micro_linear_creep():
     # the same 42 m/s run with μ = 3: creepages of the 0.2 mm cycle stay in the linear range
