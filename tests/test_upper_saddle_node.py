@@ -83,6 +83,8 @@ def test_no_small_cycle_when_the_centred_run_is_stable():
     assert "directly from rest" in res.message and f"stable up to {V_MAX:g}" in res.message
     with pytest.raises(ValueError, match="no ramp was run"):
         res.plot()
+    ds = res.to_xarray()
+    assert ds.attrs["status"] == "none" and ds.sizes["time"] == 0
 
 
 @pytest.mark.slow

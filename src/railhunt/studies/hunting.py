@@ -295,9 +295,12 @@ class SaddleNodeResult:
         import xarray as xr
 
         r = self.ramp
-        ds = xr.Dataset({"speed": ("time", r.speed, {"units": "m/s"}),
-                         **{f"{b}_y": ("time", r.lateral(b), {"units": "m"}) for b in BODIES}},
-                        coords={"time": ("time", r.t, {"units": "s"})})
+        if r is None:       # no ramp was run (e.g. status "none"): the numbers and the message only
+            ds = xr.Dataset(coords={"time": ("time", np.empty(0), {"units": "s"})})
+        else:
+            ds = xr.Dataset({"speed": ("time", r.speed, {"units": "m/s"}),
+                             **{f"{b}_y": ("time", r.lateral(b), {"units": "m"}) for b in BODIES}},
+                            coords={"time": ("time", r.t, {"units": "s"})})
         ds.attrs.update(kind=self.kind, saddle_node_speed_m_s=self.speed, uncertainty_m_s=self.uncertainty,
                         ramp_estimate_m_s=self.ramp_estimate, status=self.status, message=self.message)
         return ds
