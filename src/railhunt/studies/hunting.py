@@ -504,9 +504,10 @@ def upper_saddle_node(params: WagonParameters | None = None, *, sweep: LimitCycl
     :class:`~railhunt.dynamics.linear.LinearStabilityResult`; computed if not given): the ramp
     starts 1 m/s above it from the small perturbation ``small_perturb_y`` (on the tread) and
     runs up to ``v_max``; the jump is where the wheelsets first reach the flange. The fold behind
-    it is found from the escape times T of constant-speed runs started on the small cycle below
-    the ramp's jump (each at most ``escape_duration`` [s]): past a fold 1/T² grows linearly with
-    the speed (Strogatz 2015, §4.3) and the fold is where it reaches zero. If
+    it is bracketed by constant-speed runs started on the small cycle below the ramp's jump (each
+    at most ``escape_duration`` [s]: escaped to the flange or not) and widened by the resolution of
+    such a run, from the escape times T: past a fold 1/T² grows linearly with the speed (Strogatz
+    2015, §4.3). If
     the centred run is stable up to ``v_max``, or the small cycle survives the ramp, there is no
     jump below ``v_max`` and the result says so (status "none", the ramp kept).
     """
@@ -578,15 +579,17 @@ def _jump_of_the_small_cycle(model, why, linear, v_max, onset, small_perturb_y, 
             f"from {v0:.2f} m/s, {1e3 * small_perturb_y:g} mm perturbation)")
     if not math.isfinite(v_ramp):
         return SaddleNodeResult("jump", math.nan, math.nan, math.nan, ramp, status="none",
-                                message=f"none: {what} survives up to {v_max:g} m/s without reaching the flange")
+                                message=f"none: {what} survives the ramp up to {v_max:g} m/s without reaching the "
+                                        f"flange (a ramp passes a fold late, by about 2.3 (rate²/c)^(1/3))")
     # The ramp lags the fold: the cycle escapes after it, and just past a fold it lingers for
     # T ≈ π/sqrt(c (V − V_fold)) (Strogatz 2015, §4.3). On the Y25 c is small (measured: from the
     # ramp's states the cycle escapes after 29, 34, 42 and 150 s at 54.8, 54.5, 54.0 and 53.0 m/s,
-    # c ≈ 0.006 1/(s m/s)), so a constant-speed run of 25 s cannot tell a cycle from one lingering
+    # c ≈ 0.004 1/(s² m/s)), so a constant-speed run of 25 s cannot tell a cycle from one lingering
     # 2 m/s past its fold. Instead: escape times of runs started on the cycle (the ramp's state as it
     # passed that speed, at most 2 s before its jump: near its end the cycle's basin is thin), going
-    # down from the ramp's jump in steps until one survives ``escape_duration``, and the fold where
-    # the line 1/T² = (c/π²)(V − V_fold) through them reaches zero.
+    # down from the ramp's jump in 0.5 m/s steps until one survives ``escape_duration``, bisection
+    # between the last two to ``refine_tol``, and that bracket widened by the resolution of a
+    # survival, π²/(c T²), with c from 1/T² = (c/π²)(V − V_fold) through the two longest escapes.
     k_jump = int(np.nonzero(ramp.speed >= v_ramp)[0][0])
     k_last = max(0, int(np.searchsorted(ramp.t, ramp.t[k_jump] - 2.0)))
     escapes, evals = {}, []
@@ -654,7 +657,7 @@ def _fold_from_escapes(escapes: dict, lo: float, hi: float, duration: float, ram
                             message=f"ok: {what} ends at a fold at {speed_pm(speed, unc)}: started on it, the wagon "
                                     f"escapes to the large (flange) cycle after {listed} m/s and stays on the small one "
                                     f"{duration:g} s at {lo:.2f} m/s (bottleneck 1/T² ∝ V − V_fold, "
-                                    f"c = {c:.2g} 1/(s m/s)); the ramp jumped at {v_ramp:.2f} m/s")
+                                    f"c = {c:.2g} 1/(s² m/s)); the ramp jumped at {v_ramp:.2f} m/s")
 
 
 def _wheel_oscillation(r, last: float = 5.0) -> float:
@@ -828,9 +831,12 @@ def critical_speeds(params: WagonParameters | None = None, *, sweep_speeds=None,
                                    refine_tol=0.25 if quick else 0.1,
                                    refine_duration=20.0 if quick else 30.0)
     # the second saddle node's ramp may have to cross the ~20 m/s from the linear critical speed
-    # to the small cycle's end (upper_saddle_node): faster than the ramp down, refined the same way
+    # to the small cycle's end (upper_saddle_node): faster than the ramp down, and refined by escape
+    # times. A ramp lags a fold by about 2.3 (rate²/c)^(1/3) (Haberman 1979): on the Y25 (c ≈ 0.0035
+    # 1/(s² m/s), fold 52.9 m/s) 2–3 m/s at 0.05 m/s², 3–5 m/s at 0.1, so the ramp still jumps below
+    # V_MAX = 60 m/s; 0.2 m/s² would not be sure to
     up = upper_saddle_node(model=model, sweep=sw, linear=lin, refine_tol=0.25 if quick else 0.1,
-                           refine_duration=20.0 if quick else 25.0, rate=0.2 if quick else 0.05,
+                           refine_duration=20.0 if quick else 25.0, rate=0.1 if quick else 0.05,
                            escape_duration=60.0 if quick else 120.0)
     onset = hunting_onset(model=model, sweep=sw, refine_tol=0.25 if quick else 0.1,
                           refine_duration=20.0 if quick else 25.0)
