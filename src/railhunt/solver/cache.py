@@ -98,3 +98,42 @@ def enable_cache(*functions):
             continue
         n += 1
     return n
+
+
+def _picklable_key(key) -> bool:
+    from numba.core import serialize
+    try:
+        serialize.dumps(key)
+    except ReferenceError:
+        return False
+    return True
+
+
+def _guard_index_save():
+    """Keep numba from failing a compilation on another process's cache entries.
+
+    The index of a cached integrator lists one entry per specialisation, keyed by the types of
+    its arguments, among them the model's dispatchers (by the identity :func:`enable_cache`
+    gives them). Reading the index rebuilds those dispatchers, held only by a weak reference; one
+    that this process has not loaded (another model's ``rhs``, or an older version of an edited
+    kernel) dies at once, and numba's rewrite of the index then raises ``ReferenceError:
+    underlying object has vanished`` from inside the compiler (seen with the CLI run beside the
+    test suite). Entries whose key can no longer be written are left out of the rewritten index
+    instead: that process's specialisation is compiled again when it is next needed.
+    """
+    try:
+        from numba.core.caching import IndexDataCacheFile
+    except ImportError:       # numba's private layout changed: nothing to guard
+        return
+    save = IndexDataCacheFile._save_index
+    if getattr(save, "_railhunt_guard", False):
+        return
+
+    def _save_index(self, overloads):
+        return save(self, {k: v for k, v in overloads.items() if _picklable_key(k)})
+
+    _save_index._railhunt_guard = True
+    IndexDataCacheFile._save_index = _save_index
+
+
+_guard_index_save()
