@@ -18,6 +18,7 @@ It relies on numba's private ``_MemoMixin._set_uuid``; if that is unavailable it
 the integrators just compile once per process.
 """
 
+import gc
 import hashlib
 import os
 import sys
@@ -100,12 +101,15 @@ def enable_cache(*functions):
     return n
 
 
-def _picklable_key(key) -> bool:
-    from numba.core import serialize
-    try:
-        serialize.dumps(key)
-    except ReferenceError:
-        return False
+def _alive(obj) -> bool:
+    """False if a numba type in ``obj`` (nested tuples of types) holds a dead weak reference."""
+    from numba.core import types
+    if isinstance(obj, types.WeakType):
+        return obj._wr() is not None
+    if isinstance(obj, types.BaseTuple):
+        return all(_alive(t) for t in obj.types)
+    if isinstance(obj, (tuple, list)):
+        return all(_alive(t) for t in obj)
     return True
 
 
@@ -130,7 +134,10 @@ def _guard_index_save():
         return
 
     def _save_index(self, overloads):
-        return save(self, {k: v for k, v in overloads.items() if _picklable_key(k)})
+        # rebuilt dispatchers sit in reference cycles: only the cyclic collector frees them, so
+        # collect first, or one dies in the middle of numba's dump (a compile-time cost only)
+        gc.collect()
+        return save(self, {k: v for k, v in overloads.items() if _alive(k)})
 
     _save_index._railhunt_guard = True
     IndexDataCacheFile._save_index = _save_index
