@@ -110,6 +110,18 @@ def test_partial_report_speaks_only_of_what_it_computed():
     assert "periodic hunting" in build._differences(n2)
 
 
+def test_differences_follow_the_order_of_the_speeds():
+    """The corrected wagon goes from rest straight to the flange cycle: the seed's jump at 24.1 m/s is then
+    compared with the onset, and the fold of the tread cycle is not called a band of coexistence."""
+    n = {"nonlinear_critical_speed_m_s": 17.2, "hunting_onset_m_s": 25.97, "linear_critical_speed_m_s": 39.77,
+         "saddle_node_upper_m_s": 52.9}
+    text = build._differences(n)
+    assert "straight to the flange cycle at 26.0 m/s" in text and "ends at its fold at 52.9 m/s" in text
+    assert "band of" not in text
+    seed_like = dict(n, hunting_onset_m_s=20.9, saddle_node_upper_m_s=24.1, linear_critical_speed_m_s=float("nan"))
+    assert "a band of 6.9 m/s" in build._differences(seed_like)
+
+
 def test_contact_section_report_renders(tmp_path):
     """The real build, one section: its figure is on the page and in the folder."""
     res = build.build_report(tmp_path, sections=["contact"])

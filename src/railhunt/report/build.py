@@ -450,15 +450,26 @@ def _differences(n: dict) -> str:
     parts = []
     ncs = n.get("nonlinear_critical_speed_m_s")
     up = n.get("saddle_node_upper_m_s")
-    if ncs is not None and np.isfinite(ncs) and up is not None and np.isfinite(up):
+    onset = n.get("hunting_onset_m_s")
+    lin = n.get("linear_critical_speed_m_s")
+    causes = ("The seed's Table 1 reached us scrambled and several dimensions are assumptions (model notes); "
+              "the sensitivity table shows how far the assumed ones move the speeds. Other candidate causes, not "
+              "settled: the seed's carbody equations (12) are garbled, so its coupling of carbody and bogies may "
+              "differ; the seed's contact table (RSGEO) is not available, so its tread and flange geometry may "
+              "differ from the S1002/UIC60 table used here.")
+    finite = [v is not None and np.isfinite(v) for v in (ncs, up, onset, lin)]
+    if all(finite) and up > onset + 2.0:
+        # the corrected wagon: from rest straight to the flange cycle; the small tread cycle is born at
+        # the linear critical speed and ends at its own fold far above (studies/hunting.py)
+        parts.append(f"The first saddle node is at {ncs:.1f} m/s (seed 17). The perturbed wagon goes from rest "
+                     f"straight to the flange cycle at {onset:.1f} m/s, where the seed has a small cycle from 20.9 "
+                     f"m/s and the jump to the large one at 24.1 m/s: the seed's jump corresponds to this onset. "
+                     f"The small (tread) cycle of this model is born at the linear critical speed {lin:.1f} m/s and "
+                     f"ends at its fold at {up:.1f} m/s (the table's 'second saddle node'). " + causes)
+    elif finite[0] and finite[1]:
         parts.append(f"The first saddle node is at {ncs:.1f} m/s (seed 17) and the jump to the large cycle at "
                      f"{up:.1f} m/s (seed ≈ 24): a band of {up - ncs:.1f} m/s where hunting and the centred run "
-                     "coexist, against the seed's 7 m/s. The seed's Table 1 reached us scrambled and several "
-                     "dimensions are assumptions (model notes); the sensitivity table shows how far the assumed "
-                     "ones move the speeds. Other candidate causes, not settled: the seed's carbody equations (12) "
-                     "are garbled, so its coupling of carbody and bogies may differ; the rigid contact table's "
-                     "kinks are smoothed here (an assumption); the normal forces are solved as constraint forces "
-                     "with their inertia.")
+                     "coexist, against the seed's 7 m/s. " + causes)
     if "chaos_from_m_s" in n:
         chaos = n["chaos_from_m_s"]
         if chaos is None or not np.isfinite(chaos):
@@ -472,7 +483,6 @@ def _differences(n: dict) -> str:
         parts.append("Of the assumptions, " + " and ".join(f"*{label}* (ramp collapse at {v:.1f} m/s)"
                                                           for label, v in big)
                      + " move the nonlinear critical speed most (sensitivity table).")
-    lin = n.get("linear_critical_speed_m_s")
     if lin is not None and np.isfinite(lin):
         parts.append(f"The eigenvalue (linear) critical speed with sticking friction, {lin:.1f} m/s, lies far above "
                      "the onset of hunting: sticking primary friction makes the suspension stiff (C_h), and a "
