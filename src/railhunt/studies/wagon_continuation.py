@@ -238,11 +238,16 @@ def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float =
     if tc.size < 2:
         raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the wagon settles)")
     k = min(3, tc.size - 1)
-    x_start, period = xc[-1].copy(), float((tc[-1] - tc[-1 - k]) / k)
+    period = float((tc[-1] - tc[-1 - k]) / k)
     jitter = xc.std(axis=0) if tc.size >= 4 else np.zeros(sh.n)
     sh.residual_scale = residual_scales(scale, jitter, tol)
-    u = sh.pack(x_start, period)
-    guess = float(np.max(np.abs(sh.residual(u, speed) / sh.f_scale())))
+    # the start: of the last few crossings, the one that returns closest to itself (on an impacting
+    # cycle the return error jitters from crossing to crossing, and Newton's basin on the
+    # non-smooth map is small)
+    guesses = [(float(np.max(np.abs(sh.residual(sh.pack(xc[-1 - j], period), speed) / sh.f_scale()))), -1 - j)
+               for j in range(min(4, tc.size))]
+    guess, best = min(guesses)
+    x_start = xc[best].copy()
     orbit = find_periodic_orbit(sh, x_start, period, float(speed), tol=tol, max_iter=max_iter)
     return WagonStart(orbit, sh, r.message, guess, period, jitter,
                       float(np.std(np.diff(tc))) if tc.size >= 3 else math.nan)
