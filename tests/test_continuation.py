@@ -359,3 +359,43 @@ def test_residual_scale_sets_the_equation_scales_and_the_arclength():
                          scale=[1.0, 2.0], residual_scale=[10.0, 2.0])
     assert np.allclose(pb.f_scale(), [10.0, 2.0, 2.0])
     assert np.allclose(pb.u_scale(6.0), [10.0, 2.0, 6.0])
+
+
+# --- symmetric orbits by the half-period map -------------------------------------------------------
+@pytest.mark.parametrize("jac", [None, cubic_wheelset_jac])
+def test_symmetric_orbit_by_the_half_period_map(jac):
+    # The cubic-spring wheelset is odd, f(−x) = −f(x), so its cycles satisfy x(t + T/2) = −x(t):
+    # the fixed point of x0 ↦ R φ(x0, T/2) with R = −I is the orbit of the full-period map, and the
+    # full period's multipliers are the squares of the half map's (μ = ν²). Both maps run the same
+    # RK4 steps (400 per period), so orbit and period agree to the Newton tolerance and the
+    # multipliers to the finite differences' accuracy (central, ε = 1e-6: ~1e-9).
+    v = 60.0
+    kw = dict(n_steps=400, jac=jac, fd="central", scale=[1e-3, 1e-3, 1e-2, 1e-2], parameter_name="speed")
+    full = ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2, 0.0), **kw)
+    half = ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2, 0.0),
+                           symmetry=[-1, -1, -1, -1], **kw)
+    r = integrate(cubic_wheelset_rhs, np.array([1e-3, 0.0, 0.0, 0.0]), (0.0, 30.0), dt=1e-3,
+                  args=cubic_wheelset_args(v))
+    last = r.t > 27.0
+    x0, period = orbit_from_trajectory(r.t[last], r.x[last], full.section)
+    a = find_periodic_orbit(full, x0, period, v, tol=1e-10)
+    b = find_periodic_orbit(half, x0, period, v, tol=1e-10)
+    assert a.status == b.status == "ok", (a.message, b.message)
+    assert abs(a.period - b.period) < 1e-9 * a.period
+    assert np.max(np.abs((a.state - b.state) / full.scale)) < 1e-7
+    ma = np.sort_complex(a.multipliers)
+    mb = np.sort_complex(b.multipliers)
+    assert np.max(np.abs(ma - mb)) < 1e-7
+    assert abs(b.trivial_multiplier - 1.0) < 1e-6
+    # half the integration per run: the half map's orbit closes after T/2 on the reflected start
+    t, x = half.run(b.state, 0.5 * b.period, v, b.period / 400)
+    assert np.max(np.abs((x[-1] + b.state) / full.scale)) < 1e-8
+
+
+def test_symmetry_input_errors():
+    from railhunt.errors import RailhuntInputError
+
+    with pytest.raises(RailhuntInputError, match="symmetry"):
+        ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2), symmetry=[1, -1])
+    with pytest.raises(RailhuntInputError, match="symmetry"):
+        ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2), symmetry=[1, -1, 0.5, 1])

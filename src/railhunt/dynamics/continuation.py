@@ -790,7 +790,9 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
             else:
                 why = f"an integration stopped in the linearisation (run perturbed in {lin_n.failed_column or 'the parameter'})"
         if not accepted:
-            ds *= 0.5
+            # the smallest step is tried once before giving up: there a converged point is taken
+            # even if the tangent turned (a corner of a piecewise-smooth branch)
+            ds = max(0.5 * ds, ds_min) if ds > ds_min else 0.5 * ds
             if ds < ds_min:
                 status = "failed"
                 u_f, p_f = sc.up(cor.z if np.all(np.isfinite(cor.z)) else z)

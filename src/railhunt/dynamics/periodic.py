@@ -11,6 +11,15 @@ n·(x0 − a)). States that do not feed back into the dynamics (cyclic coordinat
 spin angle, which grows along a hunting cycle) are *fixed*: excluded from unknowns and equations and
 held at their start values.
 
+Symmetric orbits (``symmetry``): a vehicle that is its own mirror image, f(Rx) = R f(x) with R the
+reflection y → −y (R a diagonal of ±1), hunts on orbits with the spatio-temporal symmetry
+x(t + T/2) = R x(t). Those are fixed points of the half-period map x0 ↦ R φ(x0, T/2) (Doedel et al.,
+AUTO-07P manual, "symmetric periodic orbits"; Kuznetsov 2004, §7.4 on Z2-equivariant systems): half
+the integration per run, and a symmetry-breaking bifurcation (a multiplier ν of the half map through
+−1, where the asymmetric orbits branch off) leaves the Newton matrix R ∂φ/∂x0 − I regular, so the
+branch of symmetric orbits is followed through it instead of being turned onto an asymmetric one.
+The Floquet multipliers of the orbit are μ = ν², the eigenvalues of (R ∂φ_(T/2)/∂x0)².
+
 Linearisation (:meth:`ShootingProblem.linearize`): the monodromy matrix M = ∂φ/∂x0 by finite
 differences of the compiled integrator (all columns in one compiled call), or by the variational
 equations integrated with the same RK4 steps when the model supplies its Jacobian (then M is the
@@ -224,7 +233,8 @@ class Linearization:
     f_p : ndarray (m,)
         ∂F/∂p.
     monodromy : ndarray (n_active, n_active)
-        ∂φ/∂x0 on the active states.
+        ∂φ/∂x0 over the whole period on the active states (symmetric problems: (R ∂φ_(T/2)/∂x0)²,
+        the derivative of the shooting map squared).
     end_state : ndarray (n,)
         φ(x0, T; p).
     ok : bool
@@ -299,6 +309,16 @@ class ShootingProblem:
         ``benchmarks/continuation.py``.
     compiled : bool
         False runs the plain-Python integrator (debugging, slow).
+    arclength_scale : array_like (n,), optional
+        Size in which each unknown is measured in the continuation's arclength and Newton steps
+        [state units] (default ``residual_scale``); the residuals keep ``residual_scale``. A state
+        that rings at a frequency far above the orbit's (a wheelset on its contact springs) moves
+        between neighbouring orbits by its whole ringing amplitude as the ringing's phase at the
+        section shifts; measured in that amplitude it would dominate the arclength.
+    symmetry : array_like (n,) of ±1, optional
+        A reflection R (diagonal) with f(Rx) = R f(x): the orbits sought are the symmetric ones,
+        x(t + T/2) = R x(t), as fixed points of x0 ↦ R φ(x0, T/2) (module docstring). ``n_steps`` is
+        then rounded up to an even number (N/2 steps per half period); the period T stays the unknown.
     """
 
     def __init__(self, rhs, args_of: Callable, n_state: int, section: Section, *, n_steps: int = 400,
@@ -306,7 +326,8 @@ class ShootingProblem:
                  parameter_scale: float = 1.0, jac=None, fd: str = "forward", fd_eps: float = 1e-6,
                  state_names=None, state_units=None, parameter_name: str = "p", parameter_unit: str = "-",
                  observables=None, stability_tol: float = 1e-6, fd_eps_period: float | None = None,
-                 workers: int = 1, compiled: bool = True, residual_scale=None):
+                 workers: int = 1, compiled: bool = True, residual_scale=None, symmetry=None,
+                 arclength_scale=None):
         if fd not in ("forward", "central"):
             raise RailhuntInputError(f"fd must be 'forward' or 'central', got {fd!r}")
         if int(n_steps) < 4:
@@ -314,6 +335,16 @@ class ShootingProblem:
         self.rhs, self.args_of, self.n = rhs, args_of, int(n_state)
         self.section = section
         self.n_steps = int(n_steps)
+        self.symmetry = None
+        if symmetry is not None:
+            r = np.asarray(symmetry, dtype=float)
+            if r.shape != (int(n_state),) or not np.all(np.abs(r) == 1.0):
+                raise RailhuntInputError(f"symmetry must be {int(n_state)} values of +1 or -1")
+            self.symmetry = r
+            self.n_steps += self.n_steps % 2
+        # the shooting map: the flow over T, or over T/2 (then reflected) for symmetric orbits
+        self.map_fraction = 1.0 if self.symmetry is None else 0.5
+        self.map_steps = int(round(self.n_steps * self.map_fraction))
         self.compiled = compiled
         self.stability_tol = float(stability_tol)
         self.hook = hook if hook is not None else plain_hook
@@ -332,6 +363,8 @@ class ShootingProblem:
         self.scale = np.ones(self.n) if scale is None else np.broadcast_to(np.asarray(scale, float), (self.n,)).copy()
         self.residual_scale = (self.scale.copy() if residual_scale is None
                                else np.broadcast_to(np.asarray(residual_scale, float), (self.n,)).copy())
+        self.arclength_scale = (self.residual_scale.copy() if arclength_scale is None
+                                else np.broadcast_to(np.asarray(arclength_scale, float), (self.n,)).copy())
         self.parameter_scale = float(parameter_scale)
         self.state_names = list(state_names) if state_names is not None else [f"x{i}" for i in range(self.n)]
         self.state_units = list(state_units) if state_units is not None else ["-"] * self.n
@@ -366,13 +399,14 @@ class ShootingProblem:
         return x
 
     def u_scale(self, period_scale: float) -> np.ndarray:
-        """Scale of the unknowns (active residual scales, then the period's).
+        """Scale of the unknowns (active arclength scales, then the period's).
 
-        The residual scales, not the state scales: a state that does not repeat better than some
-        size (``residual_scale``) moves by that much between neighbouring orbits at random, and
-        measured in its own scale it would swamp the arclength and the secant of a branch.
+        By default the residual scales, not the state scales: a state that does not repeat better
+        than some size (``residual_scale``) moves by that much between neighbouring orbits at
+        random, and measured in its own scale it would swamp the arclength and the secant of a
+        branch; ``arclength_scale`` where a state moves fast for another reason.
         """
-        return np.concatenate([self.residual_scale[self.active], [period_scale]])
+        return np.concatenate([self.arclength_scale[self.active], [period_scale]])
 
     def f_scale(self) -> np.ndarray:
         """Scale of the equations: residual scales of the states, and the section's value per unit move."""
@@ -381,7 +415,15 @@ class ShootingProblem:
 
     # -- flows ------------------------------------------------------------------------------
     def flow(self, x0s, period: float, p: float):
-        """End states and statuses of runs over T from each row of ``x0s``."""
+        """The shooting map of each row of ``x0s``: the end state of a run over T, or R φ(x0, T/2) for a
+        symmetric problem; and the run statuses."""
+        out, status = self._flow(x0s, period * self.map_fraction, p, self.map_steps)
+        if self.symmetry is not None:
+            out *= self.symmetry[None, :]
+        return out, status
+
+    def _flow(self, x0s, period: float, p: float, n_steps: int):
+        """End states and statuses of runs of ``n_steps`` RK4 steps over ``period`` from each row of ``x0s``."""
         x0s = np.ascontiguousarray(np.atleast_2d(x0s), dtype=float)
         out = np.empty_like(x0s)
         status = np.zeros(x0s.shape[0], dtype=np.int64)
@@ -401,14 +443,14 @@ class ShootingProblem:
                 o = np.empty((idx.size, self.n))
                 st = np.zeros(idx.size, dtype=np.int64)
                 flow_end_states_nogil(self.rhs, self.hook, self.start, self.check,
-                                      np.ascontiguousarray(x0s[idx]), float(period), self.n_steps,
+                                      np.ascontiguousarray(x0s[idx]), float(period), n_steps,
                                       _copy_args(args), o, st)
                 return idx, o, st
 
             for idx, o, st in self._pool.map(run, parts):
                 out[idx], status[idx] = o, st
         elif self.compiled:
-            self._kernel(self.rhs, self.hook, self.start, self.check, x0s, float(period), self.n_steps, args,
+            self._kernel(self.rhs, self.hook, self.start, self.check, x0s, float(period), n_steps, args,
                          out, status)
         else:       # the plain-Python twin of flow_end_states, on the integrator's py_func
             rhs, hook, start, check = self.rhs.py_func, self.hook.py_func, self.start.py_func, self.check.py_func
@@ -416,7 +458,7 @@ class ShootingProblem:
                 x0 = x0s[c].copy()
                 start(0.0, x0, args)
                 _, xs, ns, code, _ = rk4_hooked.py_func(rhs, hook, check, x0, 0.0, float(period),
-                                                        float(period) / self.n_steps, self.n_steps, args)
+                                                        float(period) / n_steps, n_steps, args)
                 status[c] = code
                 out[c] = xs[ns - 1] if code == 0 else np.nan
         self.n_runs += x0s.shape[0]
@@ -466,7 +508,10 @@ class ShootingProblem:
             jac_fn = self.jac if self.compiled else self.jac.py_func
             rhs_fn = self.rhs if self.compiled else self.rhs.py_func
             kern = rk4_variational if self.compiled else rk4_variational.py_func
-            end, phi, w = kern(rhs_fn, jac_fn, x0.copy(), period, self.n_steps, args)
+            end, phi, w = kern(rhs_fn, jac_fn, x0.copy(), period * self.map_fraction, self.map_steps, args)
+            w = w * self.map_fraction
+            if self.symmetry is not None:
+                end, phi, w = self.symmetry * end, self.symmetry[:, None] * phi, self.symmetry * w
             self.n_runs += 1
             mono = phi[np.ix_(self.active, self.active)]
             d_t = w[self.active]
@@ -502,6 +547,8 @@ class ShootingProblem:
         res = self._residual(x0, end)
         fu = np.zeros((self.m, self.m))
         fu[:na, :na] = mono - np.eye(na)
+        if self.symmetry is not None:
+            mono = mono @ mono          # the whole period: μ = ν²
         fu[:na, na] = d_t
         fu[na, :na] = self.section.normal[self.active]
         fp = np.concatenate([d_p, [0.0]])

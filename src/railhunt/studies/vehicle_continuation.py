@@ -11,7 +11,7 @@ import math
 import numba
 import numpy as np
 
-from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
+from railhunt.dynamics.continuation import Branch, SpecialPoint, continue_periodic_orbits
 from railhunt.dynamics.periodic import ShootingProblem, coordinate_section, find_periodic_orbit, orbit_from_trajectory
 from railhunt.errors import RailhuntInputError
 from railhunt.studies import vehicle_hunting as H
@@ -20,6 +20,10 @@ from railhunt.vehicle.model import VehicleModel
 
 #: Speed unit of the arclength [m/s] (as the wagon's: away from folds a step is mostly speed).
 SPEED_SCALE = 0.05
+#: Smallest arclength step [-]. Measured on the Cooperrider car: where its leading wheelsets reach the
+#: RSGEO table's contact jump at η = 7.36–7.37 mm (83.0–83.12 m/s) the branch has folds 0.002 m/s
+#: apart, turning within ~1e-3 state scales; the step must get below that to turn with it.
+DS_MIN = 1e-4
 
 
 @numba.njit(cache=True)
@@ -45,14 +49,74 @@ def observables(model: VehicleModel, names=None):
     return c, list(names), ["m"] * len(names)
 
 
+#: Coordinates that change sign in the vehicle's mirror image y → −y (with their rates).
+MIRRORED = ("y", "roll", "yaw")
+#: First-order states that the mirror image leaves alone.
+MIRROR_FIXED_FIRST_ORDER = ("spin_rate",)
+
+
+def mirror_symmetry(model: VehicleModel, rtol: float = 1e-9):
+    """R (n,) of ±1 with f(Rx) = R f(x) for the vehicle's right-hand side, or None.
+
+    R flips the lateral coordinates (y, roll, yaw and their rates) of every body. None when the
+    vehicle has first-order states that the mirror image would exchange (e.g. the left and right
+    friction states of a Kolsch element: a permutation, not a sign) or when the right-hand side is
+    not equivariant (an asymmetric description): tested at the static equilibrium with every
+    state perturbed at random by a tenth of a typical size.
+    """
+    kinds = model.state_kinds()
+    r = np.ones(model.n_state)
+    for k, (name, *_rest) in enumerate(model.state_table()):
+        base = name[:-5] if name.endswith("_rate") and kinds[k] == 1 else name
+        if kinds[k] == 2:
+            if not any(name.endswith(s) for s in MIRROR_FIXED_FIRST_ORDER):
+                return None
+            continue
+        if any(base.endswith("_" + c) for c in MIRRORED):
+            r[k] = -1.0
+    v = 30.0
+    x = model.static_equilibrium(speed=v)
+    rng = np.random.default_rng(7)
+    typical = np.where(kinds == 0, 1e-3, 1e-2)
+    x = x + 0.1 * typical * rng.standard_normal(x.size)
+    f = model.rhs(0.0, x, speed=v)
+    fr = model.rhs(0.0, r * x, speed=v)
+    if not np.all(np.abs(fr - r * f) <= rtol * (np.abs(f) + np.abs(fr)) + 1e-12):
+        return None
+    return r
+
+
+def rate_scales(model: VehicleModel, scale, period: float) -> np.ndarray:
+    """Arclength scales: every rate at least 2π/T times its coordinate's scale [state units].
+
+    A rate is measured against the motion at the orbit's own frequency, not against the ringing
+    of a wheelset on its contact springs: on the Cooperrider car the vertical rate of wheelset 3 at
+    the section point moves by its whole half amplitude (2.8e-4 m/s) between orbits 0.01 m/s
+    apart, where its leading wheelset passes the contact table's ripple, and would make the
+    arclength (and the turning-angle guard) follow that ringing.
+    """
+    out = np.asarray(scale, dtype=float).copy()
+    kinds = model.state_kinds()
+    names = [r[0] for r in model.state_table()]
+    omega = 2.0 * math.pi / period
+    for k, name in enumerate(names):
+        if kinds[k] == 1 and name.endswith("_rate") and name[:-5] in names:
+            out[k] = max(out[k], omega * out[names.index(name[:-5])])
+    return out
+
+
 def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, scale, dt: float,
-                     stability_tol: float = 0.01, fd: str = "central", workers: int = 1) -> ShootingProblem:
+                     stability_tol: float = 0.01, fd: str = "central", workers: int = 1,
+                     symmetry=None) -> ShootingProblem:
     """The shooting problem of a vehicle's hunting cycles, parameter the speed V [m/s].
 
     ``stability_tol``: multipliers within this of the unit circle count as neutral. Measured on the
     Cooperrider car: its frames' pitch modes are undamped (the primary dampers are zero) and come
     out of the finite-difference monodromy of the RK4 map at |μ| = 1.0009–1.0014 (angle ±2.77 rad
     at 90 m/s = 7.93 Hz × the period), which 1e-3 would call unstable.
+
+    ``symmetry``: R from :func:`mirror_symmetry` to seek the symmetric orbits x(t + T/2) = R x(t)
+    by the half-period map (:class:`~railhunt.dynamics.periodic.ShootingProblem`); None: the full period.
     """
     n = model.n_state
     table = model.state_table()
@@ -69,16 +133,29 @@ def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, 
                            start=split_start if split else K.vehicle_rate_start, check=K.vehicle_check,
                            fixed=fixed, scale=scale, parameter_scale=SPEED_SCALE, fd=fd, state_names=names,
                            state_units=[r[1] for r in table], workers=workers, parameter_name="speed",
-                           parameter_unit="m/s", observables=observables(model), stability_tol=stability_tol)
+                           parameter_unit="m/s", observables=observables(model), stability_tol=stability_tol,
+                           symmetry=symmetry, arclength_scale=rate_scales(model, scale, period))
 
 
 def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, settle: float = 10.0,
-                   dt: float | None = None, ds: float = 10.0, ds_max: float = 40.0, ds_min: float = 0.05,
+                   dt: float | None = None, ds: float = 10.0, ds_max: float = 40.0, ds_min: float = DS_MIN,
                    max_points: int = 80, tol: float = 1e-6, checkpoint=None, progress=None,
-                   p_min: float | None = None, p_max: float | None = None, workers: int = 1) -> Branch:
+                   p_min: float | None = None, p_max: float | None = None, workers: int = 1,
+                   symmetric: bool | None = None, locate_floquet: bool = False) -> Branch:
     """The branch of hunting cycles from the large cycle settled at ``from_speed``, first towards
     ``to_speed``; it turns at folds and stops when the speed leaves [p_min, p_max] (default: the
     two speeds) or after ``max_points``.
+
+    ``symmetric``: follow the symmetric orbits x(t + T/2) = R x(t) by the half-period map (default:
+    whenever the vehicle is its own mirror image, :func:`mirror_symmetry`, and the settled cycle is
+    symmetric); False: the full period, on which a symmetry-breaking bifurcation is a singular
+    point where the continuation may turn onto an asymmetric branch.
+
+    ``locate_floquet``: locate every multiplier crossing by regula falsi (else the speed is
+    interpolated between the two points). Measured on the Cooperrider car: below 83 m/s, where its
+    leading wheelsets run over the ripple of the contact table beyond its contact jump, the
+    symmetric cycles lose and regain stability against asymmetric perturbations every few tenths
+    of a m/s; locating each pair costs ~10 s, more than the branch between them.
     """
     for name, v in (("from_speed", from_speed), ("to_speed", to_speed)):
         if not (np.isfinite(v) and v > 0):
@@ -97,20 +174,116 @@ def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, s
     x0, period = orbit_from_trajectory(r.t[last], r.states[last], sec, direction=1)
     half = 0.5 * np.ptp(r.states[last], axis=0)
     scale = np.maximum(half, 1e-4)
-    sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt, workers=workers)
+    mirror = mirror_symmetry(model) if symmetric is not False else None
+    if symmetric and mirror is None:
+        raise RailhuntInputError(f"{model.name} is not its own mirror image: no symmetric orbits to follow")
+    sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt, workers=workers,
+                          symmetry=mirror)
     orbit = find_periodic_orbit(sh, x0, period, float(from_speed), tol=tol, max_iter=25)
+    if orbit.status != "ok" and mirror is not None and symmetric is None:
+        # the settled cycle is not symmetric (e.g. one bogie hunting alone): the full period
+        mirror = None
+        sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt,
+                              workers=workers)
+        orbit = find_periodic_orbit(sh, x0, period, float(from_speed), tol=tol, max_iter=25)
     if orbit.status != "ok":
         return Branch(status="failed", message=f"failed: the start orbit at {from_speed:g} m/s did not converge: "
                                                f"{orbit.message}", parameter_name="speed", parameter_unit="m/s")
     signature = json.dumps({"vehicle": model.description.source, "from": from_speed, "to": to_speed, "tol": tol,
-                            "dt": r.dt}, sort_keys=True)
+                            "dt": r.dt, "symmetric": mirror is not None}, sort_keys=True)
     lo = p_min if p_min is not None else min(from_speed, to_speed)
     hi = p_max if p_max is not None else max(from_speed, to_speed)
     br = continue_periodic_orbits(sh, orbit, checkpoint=checkpoint, signature=signature,
-                                  extra={"section": section_state, "dt": r.dt, "period0": period},
+                                  extra={"section": section_state, "dt": r.dt, "period0": period,
+                                         "symmetric": mirror is not None},
                                   direction=1 if to_speed > from_speed else -1, ds=ds, ds_max=ds_max, ds_min=ds_min,
-                                  p_min=lo, p_max=hi, max_points=max_points, tol=tol, progress=progress)
+                                  p_min=lo, p_max=hi, max_points=max_points, tol=tol, progress=progress,
+                                  locate_floquet=locate_floquet)
     n = br.drop_isolated_crossings()       # as the wagon's branch: a crossing undone at the next point is noise
+    if n:
+        br.message += f"; {n} multiplier crossing(s) undone at the next point dropped as noise"
+    return br
+
+
+def vehicle_hopf(model: VehicleModel, v_lo: float = 10.0, v_hi: float = 250.0, *, n_grid: int = 49):
+    """The Hopf point of the vehicle's stationary run: the linear critical speed of
+    :func:`railhunt.studies.vehicle_hunting.linear_stability` (same Jacobians, grid and filters)."""
+    from railhunt.dynamics.hopf import hopf_point
+
+    return hopf_point(K.vehicle_rhs, lambda v: model.args([0.0], [float(v)]),
+                      lambda v: model.static_equilibrium(speed=float(v)), v_lo, v_hi, n_grid=n_grid,
+                      min_frequency_hz=0.5, neutral_tol=1e-6, state_names=[r[0] for r in model.state_table()])
+
+
+def hopf_scales(model: VehicleModel, hopf, amplitude: float = 5e-3) -> np.ndarray:
+    """State scales for a branch born at a Hopf point: the critical mode with its largest lateral
+    displacement of a leading body set to ``amplitude`` [m] (the size of the hunting cycles
+    the branch grows into), each at least 1e-4 (as :func:`vehicle_branch`)."""
+    q = np.abs(np.asarray(hopf.mode))
+    lateral = max(q[model.index(n)] for n in H.leading_bodies(model))
+    return np.maximum(amplitude * q / lateral, 1e-4)
+
+
+def vehicle_hopf_branch(model: VehicleModel, *, to_speed: float, v_lo: float | None = None, v_hi: float = 250.0,
+                        dt: float | None = None, ds: float = 0.05, ds_max: float = 40.0, ds_min: float = DS_MIN,
+                        max_points: int = 200, tol: float = 1e-6, p_max: float | None = None, checkpoint=None,
+                        progress=None, workers: int = 1, symmetric: bool | None = None, hopf=None,
+                        locate_floquet: bool = False) -> Branch:
+    """The branch of cycles born at the Hopf point of the stationary run (the linear critical
+    speed), followed until the speed leaves [to_speed, p_max] (default 1.2 × the Hopf speed) or
+    after ``max_points``.
+
+    On a vehicle with a subcritical Hopf point (the Cooperrider car) the small cycles born there
+    are unstable and grow as the speed falls; at the fold (the nonlinear critical speed) they meet
+    the large, stable cycles, and the branch turns and goes up in speed again.
+
+    The section is the lateral velocity of the leading body that moves most in the critical mode;
+    the map step ``dt`` defaults to the automatic step at the Hopf speed; ``hopf`` (from
+    :func:`vehicle_hopf`) saves the eigenvalue search; ``symmetric``, ``locate_floquet`` as for
+    :func:`vehicle_branch`.
+    """
+    from railhunt.dynamics.continuation import PeriodicBranchProblem, continue_branch
+    from railhunt.dynamics.hopf import hopf_tangent
+
+    if not (np.isfinite(to_speed) and to_speed > 0):
+        raise RailhuntInputError(f"to_speed must be a positive speed [m/s], got {to_speed!r}")
+    hopf = hopf or vehicle_hopf(model, v_lo if v_lo is not None else to_speed, v_hi)
+    if hopf.status != "ok":
+        return Branch(status="failed", message=f"failed: {hopf.message}", parameter_name="speed", parameter_unit="m/s")
+    names = H.leading_bodies(model)
+    q = np.abs(np.asarray(hopf.mode))
+    section_state = f"{max(names, key=lambda n: q[model.index(n)])}_rate"
+    dt = dt or H.auto_step(model, hopf.parameter)
+    scale = hopf_scales(model, hopf)
+    mirror = mirror_symmetry(model) if symmetric is not False else None
+    if symmetric and mirror is None:
+        raise RailhuntInputError(f"{model.name} is not its own mirror image: no symmetric orbits to follow")
+    sh = vehicle_shooting(model, period=hopf.period, section_state=section_state, scale=scale, dt=dt,
+                          workers=workers, symmetry=mirror)
+    signature = json.dumps({"vehicle": model.description.source, "hopf": hopf.parameter, "to": to_speed, "tol": tol,
+                            "dt": dt, "symmetric": mirror is not None}, sort_keys=True)
+    u_h, p_h, t = hopf_tangent(sh, hopf, hopf.period)     # also holds the fixed states at the equilibrium's
+    restored = Branch.load_checkpoint(checkpoint, signature) if checkpoint else None
+    if restored is not None and not restored.points:
+        restored = None
+    if restored is not None and restored.base is not None:
+        sh.base = restored.base.copy()
+    first = SpecialPoint("hopf", -1, hopf.parameter, u_h, True, 0.0, complex(hopf.eigenvalue),
+                         f"start: Hopf point of the stationary run, {hopf.omega / (2 * math.pi):.3f} Hz",
+                         {"period": hopf.period})
+    extra = {"section": section_state, "dt": dt, "period0": hopf.period, "symmetric": mirror is not None,
+             "hopf_m_s": hopf.parameter}
+
+    def on_point(br):
+        br.extra = dict(extra)
+        if checkpoint:
+            br.save_checkpoint(checkpoint, signature)
+
+    br = continue_branch(PeriodicBranchProblem(sh), u_h, p_h, tangent=t, ds=ds, ds_max=ds_max, ds_min=ds_min,
+                         p_min=to_speed, p_max=p_max if p_max is not None else 1.2 * hopf.parameter,
+                         max_points=max_points, tol=tol, period_scale=hopf.period, first_special=first,
+                         branch=restored, on_point=on_point, progress=progress, locate_floquet=locate_floquet)
+    n = br.drop_isolated_crossings()
     if n:
         br.message += f"; {n} multiplier crossing(s) undone at the next point dropped as noise"
     return br
