@@ -6,9 +6,15 @@ Reports, after one warm-up (compilation) where it matters:
 
 * the subcritical Hopf normal form from its stable cycle through the fold to the Hopf point, and
   the cubic-spring wheelset from its Hopf point to 75 m/s (wall time, orbits, runs of one period);
+* the Cooperrider car: a branch of ``--points`` orbits down from its cycle at 90 m/s (symmetric
+  orbits by the half-period map, the automatic map step 1.25 ms), start included (10 s settling
+  simulation and Newton's method);
 * the wagon: one linearisation (one run of one period per active state, the period and the speed) with 1 and with ``--workers``
   threads, the start (20 s settling simulation and Newton's method at 30 m/s), and a branch of
   ``--points`` orbits down from 30 m/s (wall time per orbit).
+
+Targets of issue 10: 50 orbits in ≤ 3 min on the Cooperrider car and in ≤ 10 min on the wagon, on
+2 cores. Every branch prints its orbits, its wall time and orbits per minute.
 """
 import argparse
 import json
@@ -45,6 +51,26 @@ def reference_branches():
     return out
 
 
+def rate(points, wall_s):
+    """Orbits per minute."""
+    return 60.0 * points / wall_s if wall_s > 0 else float("nan")
+
+
+def cooperrider(points, workers):
+    from railhunt.studies.vehicle_continuation import vehicle_branch
+    from railhunt.vehicle.description import description_path, load_description
+    from railhunt.vehicle.model import VehicleModel
+
+    model = VehicleModel(load_description(description_path("cooperrider")))
+    t = time.perf_counter()
+    br = vehicle_branch(model, from_speed=90.0, to_speed=40.0, max_points=points, workers=workers)
+    wall = time.perf_counter() - t
+    return dict(wall_s=wall, points=len(br.points), continuation_s=br.wall_s, runs=br.n_runs,
+                orbits_per_min=rate(len(br.points), wall), symmetric=bool(br.extra.get("symmetric")),
+                speed_range=[float(br.parameter.min()), float(br.parameter.max())], message=br.message,
+                folds=[f.parameter for f in br.folds()])
+
+
 def wagon(points, workers):
     from railhunt.studies.wagon_continuation import wagon_branch, wagon_start_orbit
     from railhunt.vehicle.wagon import WagonModel
@@ -69,6 +95,7 @@ def wagon(points, workers):
     br = wagon_branch(model=model, from_speed=30.0, to_speed=10.0, max_points=points, workers=workers)
     wall = time.perf_counter() - t
     out["branch"] = dict(wall_s=wall, points=len(br.points), continuation_s=br.wall_s,
+                         orbits_per_min=rate(len(br.points), wall),
                          s_per_point=br.wall_s / max(len(br.points) - 1, 1), runs=br.n_runs,
                          speed_range=[float(br.parameter.min()), float(br.parameter.max())], message=br.message,
                          folds=[f.parameter for f in br.folds()])
@@ -77,21 +104,28 @@ def wagon(points, workers):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--points", type=int, default=10, help="orbits on the wagon branch")
+    ap.add_argument("--points", type=int, default=50, help="orbits on each vehicle's branch")
     ap.add_argument("--workers", type=int, default=2, help="threads for the linearisation columns")
     ap.add_argument("--json", default=None, help="write the figures to this file")
     ap.add_argument("--skip-wagon", action="store_true")
+    ap.add_argument("--skip-cooperrider", action="store_true")
     a = ap.parse_args()
     res = {"reference": reference_branches()}
     for k, v in res["reference"].items():
         print(f"{k:18s} {v['wall_s']:7.2f} s  {v['points']} orbits  {v['runs']} runs")
+    if not a.skip_cooperrider:
+        res["cooperrider"] = c = cooperrider(a.points, a.workers)
+        print(f"cooperrider branch: {c['points']} orbits in {c['wall_s']:.1f} s ({c['orbits_per_min']:.1f} orbits/min; "
+              f"continuation alone {c['continuation_s']:.1f} s), {c['speed_range'][0]:.2f}–{c['speed_range'][1]:.2f} m/s, "
+              f"{c['runs']} runs; {c['message']}")
     if not a.skip_wagon:
         res["wagon"] = w = wagon(a.points, a.workers)
         print(f"wagon start (settle 20 s + Newton) {w['start_s']:.1f} s: {w['start']}")
         for k in sorted(k for k in w if k.startswith("linearize")):
             print(f"wagon {k:24s} {w[k]:.3f} s ({w['n_steps_per_period']} steps per period)")
         b = w["branch"]
-        print(f"wagon branch: {b['points']} orbits in {b['continuation_s']:.1f} s ({b['s_per_point']:.1f} s per orbit), "
+        print(f"wagon branch: {b['points']} orbits in {b['wall_s']:.1f} s ({b['orbits_per_min']:.1f} orbits/min; "
+              f"continuation alone {b['continuation_s']:.1f} s, {b['s_per_point']:.1f} s per orbit), "
               f"{b['speed_range'][0]:.2f}–{b['speed_range'][1]:.2f} m/s, {b['runs']} runs; {b['message']}")
     if a.json:
         with open(a.json, "w") as fh:

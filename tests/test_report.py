@@ -130,3 +130,31 @@ def test_timing_claims_agree():
     help_text = " ".join(run("report", "--help").stdout.split())
     assert f"about {quick:g} min on 2 cores instead of {full:g}" in help_text
     assert not re.search(r"\d+ minutes", help_text)
+
+
+def test_branch_section_reports_the_fold_against_the_reference():
+    # the subcritical Hopf normal form r' = μr + r³ − r⁵ has its fold of cycles at μ = −1/4 (closed
+    # form); the section gives it with its difference to a reference and the stop reason
+    from railhunt.dynamics.continuation import continue_periodic_orbits
+    from railhunt.dynamics.periodic import ShootingProblem, coordinate_section, find_periodic_orbit
+    from railhunt.dynamics.systems import hopf_snlc_rhs
+    from railhunt.dynamics.systems_periodic import hopf_snlc_jac
+    from railhunt.report.branch import branch_section
+
+    pb = ShootingProblem(hopf_snlc_rhs, lambda mu: (mu, 0.0, 0.0, 1.0), 2, coordinate_section(2, 1, 0.0),
+                         n_steps=1000, jac=hopf_snlc_jac, parameter_name="speed", parameter_unit="m/s")
+    orb = find_periodic_orbit(pb, np.array([0.95, 0.0]), 6.0, -0.1)
+    br = continue_periodic_orbits(pb, orb, direction=-1, ds=0.05, ds_max=0.1, p_min=-0.3, p_max=0.05, max_points=80)
+    sec = branch_section(br, start="the stable cycle at μ = −0.1", reference=(-0.2, "a made-up reference"))
+    n = sec["numbers"]
+    assert n["lowest_fold_m_s"] == pytest.approx(-0.25, abs=1e-6)
+    assert n["fold_minus_reference_m_s"] == pytest.approx(-0.05, abs=1e-6)
+    assert n["orbits"] == len(br.points) and n["residual_max"] < 1e-8
+    text = " ".join(sec["text"])
+    assert "Lowest fold -0.25 m/s (located)" in text and "-0.05 m/s" in text
+    kinds = [row[0] for row in sec["tables"][-1][1]]
+    assert "fold" in kinds and "hopf" in kinds
+    # a branch cut short before its fold says so, with where it stopped
+    short = continue_periodic_orbits(pb, orb, direction=-1, ds=0.05, ds_max=0.1, p_min=-0.3, p_max=0.05, max_points=3)
+    sec = branch_section(short, start="the stable cycle", reference=(-0.2, "a made-up reference"))
+    assert "has no fold" in " ".join(sec["text"]) and len(sec["tables"][0][1]) == 3

@@ -35,9 +35,15 @@ SEED = {
 }
 
 
+#: The wagon's nonlinear critical speed by ramp and bisection [m/s] (RK4 at 5e-5 s, ramp 0.02 m/s², then
+#: bisection; ± 0.03; measured for docs/continuation.md): the continuation section's comparison when
+#: the critical-speed section is not in the report.
+NONLINEAR_CRITICAL_BISECTION_M_S = 17.19
+
 #: The report's sections, in order: key (``--sections``) → title.
 SECTIONS = {"contact": "Contact geometry", "critical": "Critical speeds", "sweep": "Limit cycles versus speed",
             "frequency": "Frequency versus speed", "bifurcation": "Bifurcation diagram",
+            "continuation": "Branch of cycles (continuation)",
             "chaos": "Chaos and divergence", "kclear": "Impact stiffness",
             "sensitivity": "Sensitivity to the assumptions", "run25": "A run at 25 m/s"}
 #: Sections that need another section's result.
@@ -220,6 +226,30 @@ class _Builder:
         self.numbers["coexistence_m_s"] = rng
         s.text.append(plain(res.message) + ".")
         self.fig(s, res.plot(), "bifurcation.png", "Local maxima of bogie 2's lateral displacement, runs started on and off the large cycle")
+
+    def continuation(self, s: Section):
+        from railhunt.report.branch import branch_section
+        from railhunt.studies.wagon_continuation import wagon_branch
+
+        v0 = 30.0
+        br = wagon_branch(self.params, from_speed=v0, to_speed=10.0, max_points=10 if self.quick else 60,
+                          checkpoint=self.data / "branch_checkpoint.npz",
+                          progress=lambda d: self.progress(f"branch: {d['parameter']:.2f} m/s, {d['points']} orbits"))
+        ncs = self.numbers.get("nonlinear_critical_speed_m_s")
+        # without the critical-speed section: the bisection value measured for docs/continuation.md
+        ref = ((ncs, "ramp and bisection, section Critical speeds") if ncs is not None and np.isfinite(ncs)
+               else (NONLINEAR_CRITICAL_BISECTION_M_S, "RK4 at 5e-5 s, ramp 0.02 m/s² then bisection, "
+                                                       "docs/continuation.md"))
+        sec = branch_section(br, start=f"the large cycle settled at {v0:g} m/s", reference=ref)
+        self.numbers["branch"] = sec["numbers"]
+        s.text += sec["text"]
+        s.tables += sec["tables"]
+        if sec["figure"]:
+            from railhunt.fileio import write_netcdf_atomic
+
+            write_netcdf_atomic(br.to_xarray(), self.data / "branch.nc")
+            self.fig(s, br.plot(), "branch.png", "Branch of cycles by continuation: amplitude against speed, stable "
+                                                 "solid, unstable dashed, folds marked")
 
     def chaos(self, s: Section):
         from railhunt.studies import wagon_chaos

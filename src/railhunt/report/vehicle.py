@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from railhunt.fileio import jsonable, write_netcdf_atomic, write_text_atomic
+from railhunt.report.branch import TITLE as BRANCH_TITLE
+from railhunt.report.branch import branch_section
 from railhunt.report.build import _html, _md_figure, _md_table
 
 
@@ -115,27 +117,20 @@ def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, co
                                 max_points=10 if quick else 60,
                                 progress=lambda d: say(f"branch: {d['parameter']:.2f} m/s, {d['points']} orbits"))
         except Exception as exc:           # a branch that cannot start is reported, not fatal
-            md += ["## Branch of cycles (continuation)", "", f"Not computed: {exc}", ""]
+            md += [f"## {BRANCH_TITLE}", "", f"Not computed: {exc}", ""]
         else:
-            if br.points:
+            sec = branch_section(br, start=f"the cycle at {v0:g} m/s", reference=(
+                nl.critical_speed, "constant-speed runs coming down, section above"))
+            if sec["figure"]:
                 save_figure(br.plot(), out / "bifurcation.png")
                 write_netcdf_atomic(br.to_xarray(), out / "data" / "branch.nc")
-            v = br.parameter if br.points else np.array([math.nan])
-            numbers["branch"] = {"status": br.status, "message": br.message, "orbits": len(br.points),
-                                 "speed_min_m_s": float(np.min(v)), "speed_max_m_s": float(np.max(v)),
-                                 "folds_m_s": [s_.parameter for s_ in br.special if s_.kind == "fold"]}
-            md += ["## Branch of cycles (continuation)", "",
-                   f"Periodic orbits by shooting from the cycle at {v0:g} m/s, followed in the speed by pseudo-arclength "
-                   f"continuation (docs/continuation.md): {len(br.points)} orbits from {np.min(v):.2f} to {np.max(v):.2f} "
-                   f"m/s. {br.message}.", ""]
-            if br.special:
-                md += _md_table(["kind", "speed [m/s]", "note"],
-                                [[s_.kind, f"{s_.parameter:.3f}", s_.message] for s_ in br.special])
-                if any(s_.kind == "branch_point" for s_ in br.special):
-                    md += ["A branch point is a real multiplier crossing +1. On this map the trivial multiplier sits at "
-                           "1 within the error of its finite differences, so these points are not confirmed (no "
-                           "simulation has shown a second branch here).", ""]
-            if br.points:
+            numbers["branch"] = sec["numbers"]
+            md += [f"## {BRANCH_TITLE}", ""]
+            for t in sec["text"]:
+                md += [t, ""]
+            for header, rows in sec["tables"]:
+                md += _md_table(header, rows)
+            if sec["figure"]:
                 md += _md_figure("bifurcation.png", "Branch of cycles: amplitude against speed, stable solid, "
                                                     "unstable dashed, folds marked.")
     wall = time.perf_counter() - t0

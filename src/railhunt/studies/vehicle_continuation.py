@@ -177,15 +177,26 @@ def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, s
     mirror = mirror_symmetry(model) if symmetric is not False else None
     if symmetric and mirror is None:
         raise RailhuntInputError(f"{model.name} is not its own mirror image: no symmetric orbits to follow")
-    sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt, workers=workers,
-                          symmetry=mirror)
+    # the orbit of the full period first: the guess interpolated between output samples misplaces
+    # the wheelsets' contact ringing, from which Newton on the half-period map may stall
+    sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt, workers=workers)
     orbit = find_periodic_orbit(sh, x0, period, float(from_speed), tol=tol, max_iter=25)
-    if orbit.status != "ok" and mirror is not None and symmetric is None:
-        # the settled cycle is not symmetric (e.g. one bogie hunting alone): the full period
-        mirror = None
-        sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt,
-                              workers=workers)
-        orbit = find_periodic_orbit(sh, x0, period, float(from_speed), tol=tol, max_iter=25)
+    if orbit.status == "ok" and mirror is not None:
+        sym = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt,
+                               workers=workers, symmetry=mirror)
+        orbit_s = find_periodic_orbit(sym, orbit.state, orbit.period, float(from_speed), tol=tol, max_iter=25)
+        # the same cycle: the bodies' lateral positions agree (the contact states ring at their
+        # own frequency and differ between the two maps by ~2 % of their small half amplitude;
+        # measured at 83.6 m/s: 15 µm in wheelset 1, 2e-3 of its motion)
+        obs = sh.obs_matrix
+        same = orbit_s.status == "ok" and float(np.max(np.abs(obs @ (orbit_s.state - orbit.state))
+                                                       / (np.abs(obs) @ scale))) < 1e-2
+        if same:                # the settled cycle is the symmetric one
+            sh, orbit = sym, orbit_s
+        elif symmetric:
+            raise RailhuntInputError(f"the cycle at {from_speed:g} m/s is not symmetric: {orbit_s.message}")
+        else:
+            mirror = None       # an asymmetric cycle (e.g. one bogie hunting alone): the full period
     if orbit.status != "ok":
         return Branch(status="failed", message=f"failed: the start orbit at {from_speed:g} m/s did not converge: "
                                                f"{orbit.message}", parameter_name="speed", parameter_unit="m/s")

@@ -1,0 +1,94 @@
+"""The report's section on a branch of cycles by continuation (issue 10), for any vehicle: what
+the branch covers, why it stopped, its residuals, its special points, and its lowest fold beside
+the simulation's nonlinear critical speed. One piece of code for the Y25 report
+(:mod:`railhunt.report.build`) and for any described vehicle (:mod:`railhunt.report.vehicle`)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from railhunt.text import plain
+
+TITLE = "Branch of cycles (continuation)"
+#: Orbits listed one by one (a longer branch gets its residual range).
+MAX_LISTED = 12
+
+_KIND_NOTE = {
+    "branch_point": "a real multiplier through +1",
+    "period_doubling": "a real multiplier through −1",
+    "torus": "a complex pair through the unit circle",
+    "fold": "the branch turns in speed",
+    "hopf": "the orbits shrink onto the stationary run",
+}
+
+
+def branch_section(br, *, start: str, reference=None) -> dict:
+    """Paragraphs, tables and numbers of a :class:`~railhunt.dynamics.continuation.Branch`.
+
+    Parameters
+    ----------
+    br : Branch
+    start : str
+        Where the branch started, e.g. "the cycle settled at 30 m/s".
+    reference : (float, str), optional
+        The nonlinear critical speed by simulation [m/s] and where it comes from, compared with
+        the branch's lowest fold.
+
+    Returns
+    -------
+    dict
+        ``text`` (markdown paragraphs), ``tables`` ([(header, rows)]), ``numbers`` (for
+        numbers.json) and ``figure`` (the branch has points to draw).
+    """
+    pts = br.points
+    v = br.parameter if pts else np.array([math.nan])
+    res = np.array([p.residual for p in pts]) if pts else np.array([math.nan])
+    folds = [s for s in br.special if s.kind == "fold"]
+    lowest = min(folds, key=lambda s: s.parameter) if folds else None
+    changes = [s for s in br.special if s.kind in ("fold", "branch_point", "period_doubling", "torus")]
+    symmetric = bool(br.extra.get("symmetric")) if br.extra else False
+    numbers = {"status": br.status, "message": br.message, "orbits": len(pts),
+               "speed_min_m_s": float(np.min(v)), "speed_max_m_s": float(np.max(v)),
+               "folds_m_s": [s.parameter for s in folds], "lowest_fold_m_s": lowest.parameter if lowest else None,
+               "residual_max": float(np.max(res)), "residual_median": float(np.median(res)),
+               "stability_changes_m_s": [s.parameter for s in changes], "wall_s": float(br.wall_s),
+               "runs": int(br.n_runs), "symmetric_orbits": symmetric}
+    text = [f"Periodic orbits by shooting from {start}, followed in the speed by pseudo-arclength continuation "
+            f"(docs/continuation.md){' as symmetric orbits x(t + T/2) = R x(t) (the half-period map)' if symmetric else ''}: "
+            f"{len(pts)} orbits from {np.min(v):.2f} to {np.max(v):.2f} m/s in {br.wall_s:.0f} s "
+            f"({br.n_runs} runs of the map). {plain(br.message)}."]
+    if pts:
+        text.append(f"Scaled residuals of the converged orbits: {np.min(res):.2g} to {np.max(res):.2g} "
+                    f"(median {np.median(res):.2g}).")
+    if reference is not None and np.isfinite(reference[0]):
+        ref, src = reference
+        numbers["reference_m_s"] = float(ref)
+        if lowest is not None:
+            numbers["fold_minus_reference_m_s"] = lowest.parameter - ref
+            text.append(f"Lowest fold {lowest.parameter:.2f} m/s ({'located' if lowest.located else 'detected'}) "
+                        f"against the nonlinear critical speed by simulation, {ref:.2f} m/s ({src}): "
+                        f"{lowest.parameter - ref:+.2f} m/s.")
+        else:
+            text.append(f"The branch has no fold: it stops at {np.min(v):.2f} m/s, above the nonlinear critical "
+                        f"speed by simulation, {ref:.2f} m/s ({src}).")
+    tables = []
+    if 0 < len(pts) <= MAX_LISTED:
+        tables.append((["speed [m/s]", "period [s]", "residual", "Newton iterations", "stable"],
+                       [[f"{p.parameter:.4f}", f"{p.data.get('period', math.nan):.6f}", f"{p.residual:.2g}",
+                         str(p.iterations), "yes" if p.stable else f"no ({p.n_unstable} outside)"] for p in pts]))
+    if br.special:
+        rows = []
+        for s in br.special:
+            mu = complex(s.multiplier)
+            rows.append([s.kind, f"{s.parameter:.3f}", _KIND_NOTE.get(s.kind, ""),
+                         "–" if not np.isfinite(mu.real) else f"{abs(mu):.4f} ∠ {math.degrees(math.atan2(mu.imag, mu.real)):.0f}°",
+                         plain(s.message)])
+        tables.append((["kind", "speed [m/s]", "meaning", "multiplier", "note"], rows))
+        if any(s.kind == "branch_point" for s in br.special):
+            text.append("A branch point is a real multiplier crossing +1 away from a fold." + (
+                " On symmetric orbits it is a symmetry-breaking bifurcation (a multiplier of the half-period map "
+                "through −1), where orbits without the symmetry branch off; they are not followed here."
+                if symmetric else " On this map the trivial multiplier sits at 1 only within the error of its "
+                "finite differences, so these points are not confirmed."))
+    return {"text": text, "tables": tables, "numbers": numbers, "figure": bool(pts)}
