@@ -72,8 +72,12 @@ def test_branch_from_the_hopf_point_reaches_the_fold(car):
     # simulation puts at 52.1 m/s (52.03–52.19, `railhunt critical-speed --vehicle cooperrider`).
     hopf = vehicle_hopf(car, 60.0, 150.0, n_grid=19)
     assert hopf.parameter == pytest.approx(109.0, abs=0.05)
-    br = vehicle_hopf_branch(car, to_speed=45.0, hopf=hopf, max_points=1500)
+    br = vehicle_hopf_branch(car, to_speed=45.0, hopf=hopf, max_points=800)     # ~9 min: past the lowest fold (point 784)
     folds = br.folds()
     assert folds, br.message
     low = min(f.parameter for f in folds)
-    assert abs(low - 52.1) < 0.5, (low, br.message)
+    assert abs(low - 52.1) < 0.2, (low, br.message)
+    # at the fold only the rear bogie hunts (the cycle the simulation shows at 52.5 m/s)
+    k = int(np.argmin(br.parameter))
+    amp = dict(zip(br.observables, br.points[k].data["amplitude"]))
+    assert amp["frame2_y"] > 5e-3 and amp["frame1_y"] < 0.2e-3, amp

@@ -814,6 +814,7 @@ def continue_command(
     settle: float = typer.Option(20.0, "--settle", help="Simulated time before the first orbit [s]."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
     vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
+    from_hopf: bool = typer.Option(False, "--from-hopf", help="With --vehicle: start at the Hopf point of the stationary run (the linear critical speed, searched from --to up to 250 m/s) instead of a settled cycle; --from-speed is then not used."),
 ):
     """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed."""
     import json
@@ -821,8 +822,11 @@ def continue_command(
     for name, v in (("--from-speed", from_speed), ("--to", to)):
         if not (np.isfinite(v) and v > 0):
             raise RailhuntInputError(f"{name} must be a positive speed [m/s], got {v:g}")
-    if from_speed == to:
+    if from_speed == to and not from_hopf:
         raise RailhuntInputError("--from-speed and --to must differ")
+    if from_hopf and cli_vehicle.is_default(vehicle):
+        raise RailhuntInputError("--from-hopf needs --vehicle (the Y25's stationary run sticks in its dry friction: "
+                                 "its eigenvalues are those of a locked suspension)")
     if max_points < 2:
         raise RailhuntInputError(f"--max-points must be at least 2, got {max_points}")
     if method is not None and method not in ("rk4_split", "rk4"):
@@ -856,6 +860,10 @@ def continue_command(
             br = wagon_branch(p, from_speed=from_speed, to_speed=to, method=method, dt=dt, ds_max=ds_max, tol=tol,
                               settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
                               progress=progress)
+        elif from_hopf:
+            from railhunt.studies.vehicle_continuation import vehicle_hopf_branch
+            br = vehicle_hopf_branch(model, to_speed=to, dt=dt, ds_max=ds_max, tol=1e-5 if tol is None else tol,
+                                     max_points=max_points, checkpoint=out / "checkpoint.npz", progress=progress)
         else:
             from railhunt.studies.vehicle_continuation import vehicle_branch
             br = vehicle_branch(model, from_speed=from_speed, to_speed=to, dt=dt, ds_max=ds_max,

@@ -23,7 +23,7 @@ _KIND_NOTE = {
 }
 
 
-def branch_section(br, *, start: str, reference=None) -> dict:
+def branch_section(br, *, start: str, reference=None, note: str = "") -> dict:
     """Paragraphs, tables and numbers of a :class:`~railhunt.dynamics.continuation.Branch`.
 
     Parameters
@@ -34,6 +34,8 @@ def branch_section(br, *, start: str, reference=None) -> dict:
     reference : (float, str), optional
         The nonlinear critical speed by simulation [m/s] and where it comes from, compared with
         the branch's lowest fold.
+    note : str, optional
+        A paragraph on what the multipliers of this vehicle's map can tell (after the stop reason).
 
     Returns
     -------
@@ -57,7 +59,10 @@ def branch_section(br, *, start: str, reference=None) -> dict:
     text = [f"Periodic orbits by shooting from {start}, followed in the speed by pseudo-arclength continuation "
             f"(docs/continuation.md){' as symmetric orbits x(t + T/2) = R x(t) (the half-period map)' if symmetric else ''}: "
             f"{len(pts)} orbits from {np.min(v):.2f} to {np.max(v):.2f} m/s in {br.wall_s:.0f} s "
-            f"({br.n_runs} runs of the map). {plain(br.message)}."]
+            f"({br.n_runs} runs of the map). "
+            + (f"{plain(br.message)}." if br.status == "ok" else f"It stopped: {plain(br.message)}.")]
+    if note:
+        text.append(note)
     if pts:
         text.append(f"Scaled residuals of the converged orbits: {np.min(res):.2g} to {np.max(res):.2g} "
                     f"(median {np.median(res):.2g}).")

@@ -240,7 +240,10 @@ class _Builder:
         ref = ((ncs, "ramp and bisection, section Critical speeds") if ncs is not None and np.isfinite(ncs)
                else (NONLINEAR_CRITICAL_BISECTION_M_S, "RK4 at 5e-5 s, ramp 0.02 m/s² then bisection, "
                                                        "docs/continuation.md"))
-        sec = branch_section(br, start=f"the large cycle settled at {v0:g} m/s", reference=ref)
+        sec = branch_section(br, start=f"the large cycle settled at {v0:g} m/s", reference=ref, note=(
+            "The wheels of the large cycle lift and land 4–9 times per period; Newton's method stops at the "
+            "noise of the flow map, and the multipliers are not resolved (the trivial one is not identifiable): "
+            "the crossings listed below are that noise, not bifurcations (docs/continuation.md, the Y25 wagon)."))
         self.numbers["branch"] = sec["numbers"]
         s.text += sec["text"]
         s.tables += sec["tables"]
