@@ -19,6 +19,7 @@ from test_cli_contact import assert_one_line_error, run
     (["--method", "euler"], ["--method"]),
     (["--dt", "nan"], ["--dt"]),
     (["--settle", "-1"], ["--settle"]),
+    (["--from-hopf"], ["--from-hopf", "--vehicle"]),
 ])
 def test_continue_bad_options(tmp_path, args, words):
     assert_one_line_error(run("continue", *args, "--out", tmp_path / "x"), *words)
