@@ -72,7 +72,7 @@ def test_branch_from_the_hopf_point_reaches_the_fold(car):
     # simulation puts at 52.1 m/s (52.03–52.19, `railhunt critical-speed --vehicle cooperrider`).
     hopf = vehicle_hopf(car, 60.0, 150.0, n_grid=19)
     assert hopf.parameter == pytest.approx(109.0, abs=0.05)
-    br = vehicle_hopf_branch(car, to_speed=45.0, hopf=hopf, max_points=800)     # ~9 min: past the lowest fold (point 784)
+    br = vehicle_hopf_branch(car, to_speed=45.0, hopf=hopf, max_points=850)     # 384 s: past the lowest fold (orbit 784)
     folds = br.folds()
     assert folds, br.message
     low = min(f.parameter for f in folds)

@@ -236,7 +236,7 @@ class Linearization:
         ∂φ/∂x0 over the whole period on the active states (symmetric problems: (R ∂φ_(T/2)/∂x0)²,
         the derivative of the shooting map squared).
     end_state : ndarray (n,)
-        φ(x0, T; p).
+        The shooting map's image: φ(x0, T; p), or R φ(x0, T/2; p) for a symmetric problem.
     ok : bool
         All runs finished.
     vector_field : ndarray (n_active,), optional
