@@ -50,7 +50,7 @@ SECTIONS = {"contact": "Contact geometry", "critical": "Critical speeds", "sweep
 REQUIRES = {"frequency": ("sweep",)}
 #: Wall time of the whole report on 2 cores [min], as measured by ``time railhunt report [--quick]``
 #: (the README and ``--help`` quote these; each report's header gives its own).
-REPORT_MINUTES = {"full": 18.7, "quick": 8.6}
+REPORT_MINUTES = {"full": 16.6, "quick": 6.4}
 
 
 @dataclass
