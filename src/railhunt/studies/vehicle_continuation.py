@@ -223,7 +223,7 @@ def vehicle_hopf(model: VehicleModel, v_lo: float = 10.0, v_hi: float = 250.0, *
 
     return hopf_point(K.vehicle_rhs, lambda v: model.args([0.0], [float(v)]),
                       lambda v: model.static_equilibrium(speed=float(v)), v_lo, v_hi, n_grid=n_grid,
-                      min_frequency_hz=0.5, neutral_tol=1e-6, state_names=[r[0] for r in model.state_table()])
+                      state_names=[r[0] for r in model.state_table()], **H.LINEAR_MODE_FILTER)
 
 
 def hopf_scales(model: VehicleModel, hopf, amplitude: float = 5e-3) -> np.ndarray:

@@ -319,6 +319,13 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
                                   v, (lo, hi), cyc)
 
 
+#: Which eigenvalues count for the linear critical speed of a vehicle (and its Hopf point, in
+#: studies/vehicle_continuation.py): |Re λ| ≤ neutral_tol·|λ| [-] is an undamped mode (a sticking
+#: friction element, the Cooperrider frames' pitch), and modes below min_frequency_hz [Hz] are not
+#: hunting (dynamics.linear.linear_critical_speed).
+LINEAR_MODE_FILTER = {"neutral_tol": 1e-6, "min_frequency_hz": 0.5}
+
+
 def linear_stability(model: VehicleModel, v_lo: float, v_hi: float, *, n_grid: int = 31,
                      xtol: float = 1e-3) -> LinearStabilityResult:
     """Linear critical speed: eigenvalues of the assembled right-hand side at the static
@@ -329,5 +336,4 @@ def linear_stability(model: VehicleModel, v_lo: float, v_hi: float, *, n_grid: i
         x0 = model.static_equilibrium(speed=v)
         return jacobian(K.vehicle_rhs, x0, model.args([0.0], [v]))
 
-    return linear_critical_speed(jac, v_lo, v_hi, n_grid=n_grid, xtol=xtol, state_names=names, neutral_tol=1e-6,
-                                 min_frequency_hz=0.5)
+    return linear_critical_speed(jac, v_lo, v_hi, n_grid=n_grid, xtol=xtol, state_names=names, **LINEAR_MODE_FILTER)
