@@ -125,8 +125,8 @@ def shen_hedrick_elkins(xi_x, xi_y, xi_sp, normal_force, nominal_force,
     fx = f11 * xi_x                           # seed eq. (2)
     fy = f22 * xi_y + f23 * xi_sp             # seed eq. (2)
     mz = -f23 * xi_y + f33 * xi_sp            # seed eq. (1)
-    # seed eq. (5); sqrt, not math.hypot: forces are far from overflow, and glibc's hypot cost
-    # 10 % of a vehicle's right-hand side
+    # seed eq. (5); sqrt, not math.hypot: forces are far from overflow, and glibc's hypot took
+    # about 8 % of the samples of a vehicle's right-hand side (perf)
     resultant = math.sqrt(fx * fx + fy * fy)
     eps = saturation_coefficient(resultant, mu * normal_force)   # seed eq. (4)
     if saturate_spin:
