@@ -18,7 +18,9 @@ from railhunt.studies import vehicle_hunting as H
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle.model import VehicleModel
 
-#: Speed unit of the arclength [m/s] (as the wagon's: away from folds a step is mostly speed).
+#: Speed unit of the arclength [m/s], for every vehicle and the Y25 wagon: small, so that away from
+#: folds a step is mostly a change of speed (measured on the wagon: with 1 m/s the corrector diverges
+#: along secants dominated by the orbit's change).
 SPEED_SCALE = 0.05
 #: Smallest arclength step [-]. Measured on the Cooperrider car: where its leading wheelsets reach the
 #: RSGEO table's contact jump at η = 7.36–7.37 mm (83.0–83.12 m/s) the branch has folds 0.002 m/s

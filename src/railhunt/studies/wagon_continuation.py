@@ -36,7 +36,7 @@ from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
 from railhunt.dynamics.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section, crossing_states,
                                         find_periodic_orbit, section_crossings)
 from railhunt.studies.simulate import BODIES, simulate
-from railhunt.studies.vehicle_continuation import split_start
+from railhunt.studies.vehicle_continuation import SPEED_SCALE, split_start
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
@@ -104,11 +104,6 @@ def _scale_from(states) -> np.ndarray:
     floor = np.full(half.size, 1e-4)
     floor[L.N_MECH:L.N_STATE] = 100.0        # the friction states; states appended after them are mechanical
     return np.maximum(half, floor)
-
-
-#: Speed unit of the arclength [m/s]: small, so that away from folds a step is mostly a change of
-#: speed (measured: with 1 m/s the corrector diverges along secants dominated by the orbit's change).
-SPEED_SCALE = 0.05
 
 
 def flow_defaults(model: WagonModel, method: str | None = None, dt: float | None = None) -> tuple[str, float]:
