@@ -9,9 +9,10 @@ Reports, after one warm-up (compilation) where it matters:
 * the Cooperrider car: a branch of ``--points`` orbits down from its cycle at 90 m/s (symmetric
   orbits by the half-period map, the automatic map step 1.25 ms), start included (10 s settling
   simulation and Newton's method);
-* the wagon: one linearisation (one run of one period per active state, the period and the speed) with 1 and with ``--workers``
+* the wagon (Hunt–Crossley contact, which continuation needs): one linearisation (one run of one period per active state, the period and the speed) with 1 and with ``--workers``
   threads, the start (20 s settling simulation and Newton's method at 30 m/s), and a branch of
-  ``--points`` orbits down from 30 m/s (wall time per orbit).
+  ``--points`` orbits from the large cycle entered at 30 m/s and settled at 20 m/s, down through
+  the fold (start included: two 20 s settling runs and Newton's method).
 
 Targets of issue 10: 50 orbits in ≤ 3 min on the Cooperrider car and in ≤ 10 min on the wagon, on
 2 cores. Every branch prints its orbits, its wall time and orbits per minute.
@@ -72,10 +73,11 @@ def cooperrider(points, workers):
 
 
 def wagon(points, workers):
-    from railhunt.studies.wagon_continuation import wagon_branch, wagon_start_orbit
+    from railhunt.studies.wagon_continuation import CONTINUATION_CONTACT, wagon_branch, wagon_start_orbit
+    from railhunt.vehicle.parameters import load_parameters
     from railhunt.vehicle.wagon import WagonModel
 
-    model = WagonModel()
+    model = WagonModel(load_parameters().replace(**CONTINUATION_CONTACT))      # Hunt–Crossley contact
     out = {}
     t = time.perf_counter()
     st = wagon_start_orbit(model, 30.0)
@@ -92,7 +94,10 @@ def wagon(points, workers):
         out[f"linearize_{w}_threads_s"] = (time.perf_counter() - t) / 3
     out["n_steps_per_period"] = sh.n_steps
     t = time.perf_counter()
-    br = wagon_branch(model=model, from_speed=30.0, to_speed=10.0, max_points=points, workers=workers)
+    # the large cycle entered at 30 m/s, carried to 20 m/s, followed down through the fold (the
+    # branch from 30 m/s itself turns at a fold near 29.9 m/s: docs/continuation.md)
+    br = wagon_branch(model=model, from_speed=20.0, enter_speed=30.0, to_speed=10.0, max_points=points,
+                      workers=workers)
     wall = time.perf_counter() - t
     out["branch"] = dict(wall_s=wall, points=len(br.points), continuation_s=br.wall_s,
                          orbits_per_min=rate(len(br.points), wall),

@@ -241,3 +241,46 @@ def test_jumps_are_spread_by_the_hertz_approach():
     assert 0.0 <= flange <= 0.1
     assert flange < root < tread
     assert tread >= 1.0
+
+
+@pytest.mark.parametrize("law", ["hunt_crossley", "kelvin_voigt"])
+def test_elastic_normal_damping_law_on_the_kernel(law):
+    # docs/equations.md §W7, on the kernel's own rhs: wheelset 1 (y = 3 mm, one point per wheel)
+    # moving down onto its rails at 5 cm/s adds c·δ̇ to the Hertz force (Kelvin–Voigt) or
+    # multiplies it by 1 + c·δ̇/N0 (Hunt–Crossley), at the static sink and 1 µm above lift-off
+    # alike; only Hunt–Crossley's force vanishes as the contact closes.
+    p = WagonModel().params.replace(**{"contact.normal_damping_law": law})
+    m = WagonModel(p, formulation="elastic")
+    x0 = m.static_equilibrium()
+    x0[L.N_DOF:L.N_MECH] = 0.0
+    x0[L.E_QD:] = 0.0
+    base = _displaced(m, x0, 3e-3)
+    nv = L.WHEEL_AUX.index("vertical_force")
+
+    def loads(raise_m, z_rate):
+        x = base.copy()
+        x[L.E_Q] += raise_m
+        x[L.E_QD] = z_rate
+        aux = m.auxiliary(0.0, x, V)
+        return np.array([aux[L.AUX_WHEEL + k * PW + nv] for k in range(2)])
+
+    lo, hi = 0.0, 1e-3                       # lift-off of both wheels, by bisection on the raise
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if loads(mid, 0.0).max() > 0.0 else (lo, mid)
+    from railhunt.vehicle import kernel
+    c, n0 = p.contact.normal_damping, m.args([0.0], [V])[10][0, kernel.RW_N0]
+    for raise_m in (0.0, lo - 1e-6):
+        still, moving = loads(raise_m, 0.0), loads(raise_m, -0.05)
+        assert np.all(still > 0.0)
+        if law == "hunt_crossley":
+            ratio = moving / still - 1.0
+            assert np.all(ratio > 0.0)
+            assert ratio == pytest.approx(c * 0.05 / n0, rel=0.02)    # δ̇ = 5 cm/s × cos γ of the point
+        else:
+            assert moving - still == pytest.approx(c * 0.05, rel=0.02)
+    near = loads(lo - 1e-9, -0.05).max()
+    if law == "hunt_crossley":
+        assert near < 1e-4 * n0              # continuous: the force goes to zero as the contact closes
+    else:
+        assert near > 0.9 * c * 0.05         # jumps by c·δ̇

@@ -85,6 +85,23 @@ def test_rk4_exponent_of_the_flange_cycle(model, cycle_state):
     assert abs(ctrl.lyapunov_exponent) < max(LYAPUNOV_TOL, 3 * ctrl.lyapunov_standard_error), ctrl.message
 
 
+@pytest.mark.slow
+def test_rk4_exponent_with_the_hunt_crossley_contact(model):
+    # The same check with contact.normal_damping_law = "hunt_crossley", whose normal force is
+    # continuous when a contact closes: no saltation for a fixed step to miss, and the fixed-step
+    # estimate agrees with the error-controlled one, both 0 within their errors (measured at 40 m/s:
+    # RK4 −0.04 ± 0.09 1/s).
+    from railhunt.vehicle.wagon import WagonModel
+
+    hc = WagonModel(model.params.replace(**{"contact.normal_damping_law": "hunt_crossley"}))
+    r = simulate(model=hc, speed=40.0, duration=15.0, method="rk4_split", dt=5e-4)
+    kw = dict(x0=r.states[-1].copy(), duration=3.0, transient=1.0, lyapunov_time=4.0, lyapunov_align=1.0)
+    for method in ("rk4", "dopri5"):
+        m = motion_at_speed(40.0, model=hc, lyapunov_method=method, **kw)
+        assert abs(m.lyapunov_exponent) < max(LYAPUNOV_TOL, 3 * m.lyapunov_standard_error), m.message
+        assert m.label == "periodic", m.message
+
+
 def test_motion_result_outputs(motion30):
     ds = motion30.to_xarray()
     assert ds.attrs["label"] == motion30.label

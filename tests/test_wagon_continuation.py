@@ -20,6 +20,8 @@ from test_cli_contact import assert_one_line_error, run
     (["--dt", "nan"], ["--dt"]),
     (["--settle", "-1"], ["--settle"]),
     (["--from-hopf"], ["--from-hopf", "--vehicle"]),
+    (["--enter-at", "-1"], ["--enter-at"]),
+    (["--enter-at", "30", "--vehicle", "cooperrider"], ["--enter-at", "Y25"]),
 ])
 def test_continue_bad_options(tmp_path, args, words):
     assert_one_line_error(run("continue", *args, "--out", tmp_path / "x"), *words)
@@ -27,21 +29,24 @@ def test_continue_bad_options(tmp_path, args, words):
 
 @pytest.fixture(scope="module")
 def wagon():
+    # the branch of cycles needs the Hunt–Crossley contact (docs/continuation.md)
+    from railhunt.studies.wagon_continuation import CONTINUATION_CONTACT
+    from railhunt.vehicle.parameters import load_parameters
     from railhunt.vehicle.wagon import WagonModel
 
-    return WagonModel()
+    return WagonModel(load_parameters().replace(**CONTINUATION_CONTACT))
 
 
 @pytest.fixture(scope="module")
 def start30(wagon):
     from railhunt.studies.wagon_continuation import wagon_start_orbit
 
-    return wagon_start_orbit(wagon, 30.0, settle=20.0)
+    return wagon_start_orbit(wagon, 30.0, settle=20.0, tol=1e-4)
 
 
 def test_wagon_orbit_at_30_m_s(wagon, start30):
-    # The default (elastic) wagon's hunting cycle at 30 m/s, settled and converged by Newton on the
-    # shooting map (RK4 at 0.1 ms, section: bogie 1 through the track centre).
+    # The elastic wagon's hunting cycle at 30 m/s (Hunt–Crossley contact), settled and converged by
+    # Newton on the shooting map (RK4 at 0.1 ms, section: bogie 1 through the track centre).
     from railhunt.dynamics.periodic import section_crossings
     from railhunt.studies.simulate import simulate
 
@@ -52,10 +57,10 @@ def test_wagon_orbit_at_30_m_s(wagon, start30):
     # tolerance on the equation scales (residual_scales: tol of each state's half amplitude or 5 σ of
     # its scatter on the settled motion)
     r = sh.residual(sh.pack(orb.state, orb.period), 30.0)
-    assert np.max(np.abs(r / sh.f_scale())) < 2e-3
-    # every body's lateral displacement repeats after one period to 10 µm (its motion: 6–9 mm)
+    assert np.max(np.abs(r / sh.f_scale())) < 1e-4
+    # every body's lateral displacement repeats after one period to 1 µm (its motion: 6–9 mm)
     closure = sh.obs_matrix @ (sh.flow(orb.state[None, :], orb.period, 30.0)[0][0] - orb.state)
-    assert np.max(np.abs(closure)) < 1e-5, closure
+    assert np.max(np.abs(closure)) < 1e-6, closure
     assert np.all(orb.oscillation[:6] > 5e-3)
     # the period against the production integrator (split scheme at its automatic step): the
     # spacing of bogie 1's centre crossings over the last 10 s of a separate 20 s run, within 1 %
@@ -65,45 +70,71 @@ def test_wagon_orbit_at_30_m_s(wagon, start30):
     assert abs(orb.period - np.mean(np.diff(tc))) < 0.01 * orb.period
 
 
-def test_wagon_orbit_has_an_expanding_chatter_direction(start30):
-    # What stops continuation on the elastic wagon (docs/continuation.md): the monodromy matrix has
-    # a multiplier far outside the unit circle whose eigenvector is not the hunting motion (lateral
-    # displacements and yaw) but the vertical and pitch friction of the bogies (centre-pivot pitch
-    # moments, primary friction, bogie heave: the wheels lift off and strike the rail several times
-    # per period), while the settled motion stays on its cycle.
+def test_wagon_orbit_multipliers_are_resolved(start30):
+    # With the Hunt–Crossley contact the shooting map of the flange cycle has no expanding
+    # direction: the cycle the simulation settled on has every multiplier inside the unit circle
+    # (difference step 1e-6), and at a step 100 times larger none is outside by more than the
+    # Kolsch elements' kinks allow (measured 1.028, a primary friction state; 0.989 at 1e-6). (With
+    # the default Kelvin–Voigt law "multipliers" of 20-60 that change with the step: the slow test below.)
     orb, sh = start30.orbit, start30.shooting
-    lin = sh.linearize(sh.pack(orb.state, orb.period), 30.0)
-    mu, vec = np.linalg.eig(lin.monodromy)
-    j = int(np.argmax(np.abs(mu)))
-    assert abs(mu[j]) > 5.0
-    v = np.abs(vec[:, j]) / sh.scale[sh.active]          # in units of every state's half amplitude
-    lead = sh.state_names[sh.active[int(np.argmax(v))]]
-    lateral = lead.split("_")[-1] in ("y", "yaw") or lead.endswith(("_y_rate", "_yaw_rate")) or lead.startswith("carbody")
-    assert not lateral, lead
+    u = sh.pack(orb.state, orb.period)
+    top = []
+    for eps in (1e-6, 1e-4):
+        sh.fd_eps = eps
+        mu = np.linalg.eigvals(sh.linearize(u, 30.0).monodromy)
+        top.append(np.sort(np.abs(mu))[::-1][:4])
+    sh.fd_eps = 1e-6
+    assert np.all(top[0] < 1.0), top[0]
+    assert np.all(top[1] < 1.05), top[1]
+    # the two largest, the pivots' pitch friction (~0.99), at both steps
+    assert all(np.min(np.abs(top[1] - m)) < 0.01 for m in top[0][:2]), top
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="measured: Newton's method on the elastic wagon's shooting map stalls at a "
-                   "scaled residual of ~1e-2 after a speed step of 0.1 m/s (chattering wheel-rail impacts); "
-                   "see docs/continuation.md")
+def test_kelvin_voigt_contact_breaks_the_map(wagon):
+    # The evidence for the damping law (docs/continuation.md): the same cycle with N = C δ^1.5 + c δ̇
+    # has a finite-difference "multiplier" far outside the unit circle that changes with the step.
+    from railhunt.studies.wagon_continuation import wagon_start_orbit
+    from railhunt.vehicle.wagon import WagonModel
+
+    kv = WagonModel(wagon.params.replace(**{"contact.normal_damping_law": "kelvin_voigt"}))
+    assert WagonModel().params.contact.normal_damping_law == "kelvin_voigt"      # the default
+    st = wagon_start_orbit(kv, 30.0, settle=20.0, tol=2e-3)
+    sh = st.shooting
+    u = sh.pack(st.orbit.state, st.orbit.period)
+    top = []
+    for eps in (1e-6, 1e-4):
+        sh.fd_eps = eps
+        top.append(np.max(np.abs(np.linalg.eigvals(sh.linearize(u, 30.0).monodromy))))
+    assert top[0] > 5.0 and abs(top[0] - top[1]) > 1.0, top
+
+
+@pytest.mark.slow
 def test_wagon_branch_through_the_fold(wagon):
-    # The issue's aim: the branch from the large cycle at 30 m/s down through the fold, within
-    # 0.2 m/s of the ramp/bisection value (17.19 ± 0.03 m/s with RK4 at 5e-5 s, 17.20 ± 0.04 with
-    # the split scheme; railhunt critical-speed).
+    # The issue's aim: the branch of the large cycle down through the fold, within 0.2 m/s of the
+    # ramp/bisection value on the same model (railhunt critical-speed). The perturbed wagon comes to
+    # rest below ~26 m/s, so the cycle is entered at 30 m/s and carried to 20 m/s by a simulation.
+    from railhunt.studies.hunting import nonlinear_critical_speed
     from railhunt.studies.wagon_continuation import wagon_branch
 
-    br = wagon_branch(model=wagon, from_speed=30.0, to_speed=15.0, max_points=80)
+    br = wagon_branch(model=wagon, from_speed=20.0, enter_speed=30.0, to_speed=15.0, max_points=40)
     folds = [f.parameter for f in br.folds()]
-    assert folds and abs(min(folds) - 17.2) < 0.2, br.message
+    ramp = nonlinear_critical_speed(model=wagon)
+    assert folds and abs(min(folds) - ramp.speed) < 0.2, (br.message, folds, ramp.message)
+    # stable down to the fold, one real multiplier outside the unit circle beyond it
+    fold = min(br.folds(), key=lambda f: f.parameter)
+    before = [pt for pt in br.points[:fold.index] if pt.parameter > fold.parameter + 0.05]
+    assert before and all(pt.stable for pt in before)
+    assert any(pt.n_unstable == 1 for pt in br.points[fold.index + 1:])
 
 
 @pytest.mark.slow
 def test_continue_command_writes_branch_and_resumes(tmp_path):
-    # On the elastic wagon the corrector stops a few hundredths of a m/s below the start (the
-    # test above); the command still writes what it computed, says where and why it stopped,
+    # From 30 m/s the branch turns at a fold near 29.9 m/s (docs/continuation.md); the command writes what it computed, says where and why it stopped,
     # and a rerun resumes from the checkpoint with the orbits kept.
     out = tmp_path / "cont"
-    proc = run("continue", "--from-speed", 30, "--to", 25, "--max-points", 3, "--out", out)
+    hc = ["--set", "contact.normal_damping_law=hunt_crossley"]
+    proc = run("continue", "--from-speed", 30, "--to", 25, "--max-points", 3, *hc, "--out", out)
     assert proc.returncode in (0, 1), proc.stderr
     if proc.returncode == 1:
         assert "speed =" in proc.stdout and "condition number" in proc.stdout, proc.stdout
@@ -114,7 +145,7 @@ def test_continue_command_writes_branch_and_resumes(tmp_path):
     rows = (out / "branch.csv").read_text().splitlines()
     assert rows[0].startswith("speed_m_s,period_s,stable")
     assert "amplitude_bogie1_m" in rows[0]
-    proc = run("continue", "--from-speed", 30, "--to", 25, "--max-points", 4, "--out", out)
+    proc = run("continue", "--from-speed", 30, "--to", 25, "--max-points", 4, *hc, "--out", out)
     assert proc.returncode in (0, 1), proc.stderr
     rows2 = (out / "branch.csv").read_text().splitlines()
     assert rows2[1:len(rows)] == rows[1:]

@@ -810,13 +810,19 @@ def continue_command(
     method: Optional[str] = typer.Option(None, "--method", help="Flow map: rk4_split (dry friction implicit) or rk4 (rate law); default rk4 for the elastic contact, rk4_split for the rigid."),
     dt: Optional[float] = typer.Option(None, "--dt", help="Target step of the flow map [s] (default 1e-4 rk4 elastic, 8e-4 rk4_split rigid)."),
     ds_max: float = typer.Option(20.0, "--ds-max", help="Largest arclength step (state scales; speed in units of 0.05 m/s)."),
-    tol: Optional[float] = typer.Option(None, "--tol", help="Corrector tolerance on the scaled residual (default 2e-3 elastic, 1e-4 rigid)."),
+    tol: Optional[float] = typer.Option(None, "--tol", help="Corrector tolerance on the scaled residual (default 1e-4; 2e-3 with the Kelvin–Voigt contact)."),
     settle: float = typer.Option(20.0, "--settle", help="Simulated time before the first orbit [s]."),
+    enter_at: Optional[float] = typer.Option(None, "--enter-at", help="Y25: settle the perturbed wagon on its large cycle at this speed [m/s] first and carry its state to --from-speed (below the onset of hunting, ~26 m/s, the perturbed wagon comes to rest)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
     vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
     from_hopf: bool = typer.Option(False, "--from-hopf", help="With --vehicle: start at the Hopf point of the stationary run (the linear critical speed, searched from --to up to 250 m/s) instead of a settled cycle; --from-speed is then not used."),
 ):
-    """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed."""
+    """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed.
+
+    The Y25 wagon's branch needs the Hunt–Crossley contact (--set contact.normal_damping_law=hunt_crossley;
+    the default Kelvin–Voigt contact's force jump at wheel landing stops Newton's method) and, below
+    the onset of hunting, --enter-at 30.
+    """
     import json
 
     for name, v in (("--from-speed", from_speed), ("--to", to)):
@@ -831,7 +837,9 @@ def continue_command(
         raise RailhuntInputError(f"--max-points must be at least 2, got {max_points}")
     if method is not None and method not in ("rk4_split", "rk4"):
         raise RailhuntInputError(f"--method must be rk4_split or rk4, got {method!r}")
-    for name, v in (("--dt", dt), ("--ds-max", ds_max), ("--tol", tol), ("--settle", settle)):
+    if enter_at is not None and not cli_vehicle.is_default(vehicle):
+        raise RailhuntInputError("--enter-at is for the Y25 wagon (without --vehicle)")
+    for name, v in (("--dt", dt), ("--ds-max", ds_max), ("--tol", tol), ("--settle", settle), ("--enter-at", enter_at)):
         if v is not None and not (np.isfinite(v) and v > 0):
             raise RailhuntInputError(f"{name} must be a positive number, got {v:g}")
     from railhunt.studies.wagon_continuation import wagon_branch
@@ -859,7 +867,7 @@ def continue_command(
         if cli_vehicle.is_default(vehicle):
             br = wagon_branch(p, from_speed=from_speed, to_speed=to, method=method, dt=dt, ds_max=ds_max, tol=tol,
                               settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
-                              progress=progress)
+                              progress=progress, enter_speed=enter_at)
         elif from_hopf:
             from railhunt.studies.vehicle_continuation import vehicle_hopf_branch
             br = vehicle_hopf_branch(model, to_speed=to, dt=dt, ds_max=ds_max, tol=1e-5 if tol is None else tol,

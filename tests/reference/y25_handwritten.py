@@ -138,6 +138,7 @@ class HandWrittenWagon:
         p[K.P_YLIM] = ymax - dy
         p[K.P_FORMULATION] = K.ELASTIC if self.formulation == "elastic" else K.RIGID
         p[K.P_CONTACT_DAMPING] = P.contact.normal_damping
+        p[K.P_CONTACT_DAMPING_LAW] = 0.0 if P.contact.normal_damping_law == "hunt_crossley" else 1.0
         return p
 
     @property

@@ -58,7 +58,8 @@ P_TAB_Y0, P_TAB_DY, P_TAB_N, P_YLIM = 53, 54, 55, 56
 P_FRICTION_MODE = 57
 P_FORMULATION = 58   # 0 rigid (seed §3), 1 elastic (eqs. §W7)
 P_CONTACT_DAMPING = 59   # elastic: normal damping per contact point [N s/m]
-N_PARAM = 60
+P_CONTACT_DAMPING_LAW = 60   # elastic: 0 Hunt–Crossley, 1 Kelvin–Voigt (eqs. §W7)
+N_PARAM = 61
 
 RIGID = 0
 ELASTIC = 1
@@ -353,7 +354,8 @@ def elastic_wheelset(V, Om, xd, yd, zd, psid, cpsi, spsi, cphi, sphi, phid, dzw,
     and Hertz coefficients. ``dzw``, ``dphiw`` are the wheelset's vertical position and roll
     minus the rigid pose at its y (``dzw_rate``, ``dphiw_rate`` their rates); a point's approach
     is its gap closed by the displacement of the wheel material there,
-    δ = −g − n·(Δz e_z + Δφ e_x × r), and its normal force N = max(0, C δ^1.5 + c δ̇) (Hertz with
+    δ = −g − n·(Δz e_z + Δφ e_x × r), and its normal force N = max(0, C δ^1.5 (1 + c δ̇/N0))
+    (Hunt–Crossley) or max(0, C δ^1.5 + c δ̇) (Kelvin–Voigt) (Hertz with
     a viscous part c = ``p[P_CONTACT_DAMPING]``, zero when the wheel lifts; the rate δ̇ holds the
     change of the gap with y). Each loaded point carries its own creep forces
     (Shen–Hedrick–Elkins with its own coefficients and load).
@@ -393,7 +395,11 @@ def elastic_wheelset(V, Om, xd, yd, zd, psid, cpsi, spsi, cphi, sphi, phid, dzw,
             dphir_m = s * dphiw_rate
             gap_rate = dgap * yd
             delta_rate = -gap_rate - (ny * (-dphir_m * rz) + nz * (dzw_rate + dphir_m * ry))
-            normal = _lin(tab, ti, ts, c + T_E_HERTZ) * delta * math.sqrt(delta) + p[P_CONTACT_DAMPING] * delta_rate
+            normal = _lin(tab, ti, ts, c + T_E_HERTZ) * delta * math.sqrt(delta)
+            if p[P_CONTACT_DAMPING_LAW] == 0.0:      # Hunt–Crossley: damping ∝ the Hertz force
+                normal *= 1.0 + p[P_CONTACT_DAMPING] * delta_rate / p[P_N0]
+            else:                                   # Kelvin–Voigt
+                normal += p[P_CONTACT_DAMPING] * delta_rate
             if normal <= 0.0:         # the damper cannot pull the wheel onto the rail
                 continue
             _wheel_kinematics(s, V, Om, xd, yd, zd, psid, cpsi, spsi, cphi, sphi, phid, ny, nz, ry, rz, work, 0)

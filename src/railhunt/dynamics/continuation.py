@@ -43,6 +43,7 @@ from typing import Callable
 import numpy as np
 
 from railhunt.errors import RailhuntInputError
+from railhunt.dynamics.periodic import LSTSQ_RCOND
 
 __all__ = ["BranchPoint", "SpecialPoint", "Branch", "continue_branch", "PeriodicBranchProblem",
            "continue_periodic_orbits", "locate_fold"]
@@ -349,7 +350,7 @@ class _Scaled:
 
 
 def _lstsq(a, b):
-    x, *_ = np.linalg.lstsq(a, b, rcond=1e-13)
+    x, *_ = np.linalg.lstsq(a, b, rcond=LSTSQ_RCOND)
     return x
 
 
@@ -435,17 +436,20 @@ def _correct(sc: _Scaled, z_base, t, sigma, fz_base, *, tol, max_iter=12, broyde
     return _Correction(z, False, max_iter, rn, n_fresh, f"corrector did not converge: residual {rn:.3g}")
 
 
-def _correct_chord(sc: _Scaled, z_base, t, sigma, fz_base, *, tol, max_iter):
+def _correct_chord(sc: _Scaled, z_base, t, sigma, fz_base, *, tol, max_iter, max_halvings=3):
     """Chord iterations: one flow evaluation each. On a piecewise-smooth map the local derivative
     is no better than the base point's (Newton converges linearly too), so reusing it is cheaper;
     measured on the wagon: 0.69 → 5e-5 in 9 chord iterations (0.1 s) against 8 Newton iterations
-    (650 runs) for the same 0.5 m/s step."""
+    (650 runs) for the same 0.5 m/s step. A step whose residual is not finite (its run stopped, e.g.
+    a trial orbit that derails) or more than 4 times the last one is halved, up to
+    ``max_halvings`` times (measured on the wagon: a chord step now and then sends a wheelset off
+    its table, and the branch stopped there at the smallest arclength step)."""
     z = z_base + sigma * t
     a = np.vstack([fz_base, t[None, :]])
     n_fresh = 0
     hist = []
+    f = sc.residual(z)
     for it in range(1, max_iter + 1):
-        f = sc.residual(z)
         if not np.all(np.isfinite(f)):
             return _Correction(z, False, it, math.inf, n_fresh, "non-finite residual (an integration stopped)")
         rn = float(np.max(np.abs(f)))
@@ -462,7 +466,13 @@ def _correct_chord(sc: _Scaled, z_base, t, sigma, fz_base, *, tol, max_iter):
             n_fresh += 1
             hist = [rn]
         g = np.concatenate([f, [t @ (z - z_base) - sigma]])
-        z = z + _lstsq(a, -g)
+        dz = _lstsq(a, -g)
+        for _ in range(max_halvings + 1):
+            f_new = sc.residual(z + dz)
+            if np.all(np.isfinite(f_new)) and float(np.max(np.abs(f_new))) <= 4.0 * rn:
+                break
+            dz = 0.5 * dz
+        z, f = z + dz, f_new
     return _Correction(z, False, max_iter, rn, n_fresh, f"corrector did not converge: residual {rn:.3g}")
 
 
@@ -993,8 +1003,9 @@ class PeriodicBranchProblem:
         defect = self.sh.smoothness_defect(u, p)
         k = int(np.argmax(defect))
         name = self.sh.state_names[self.sh.active[k]]
+        stop = self.sh.stop_text() if hasattr(self.sh, "stop_text") else ""
         return (f"least smooth state {name} (forward/backward differences of the flow differ by "
-                f"{100 * defect[k]:.0f} %)")
+                f"{100 * defect[k]:.0f} %)" + (f"; {stop}" if stop else ""))
 
 
 def continue_periodic_orbits(shooting, orbit, *, checkpoint=None, signature: str = "", restored: Branch | None = None,

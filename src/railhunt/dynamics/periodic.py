@@ -43,7 +43,7 @@ from railhunt.errors import RailhuntInputError
 from railhunt.solver.cache import enable_cache
 from railhunt.solver.rk4 import no_check, plain_hook, rk4_hooked
 
-__all__ = ["no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
+__all__ = ["LSTSQ_RCOND", "no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
            "ShootingProblem", "Linearization", "PeriodicOrbit", "find_periodic_orbit",
            "floquet_multipliers", "nontrivial_multipliers", "floquet_split", "stability_of", "section_crossings",
            "crossing_states", "orbit_from_trajectory"]
@@ -315,6 +315,9 @@ class ShootingProblem:
         that rings at a frequency far above the orbit's (a wheelset on its contact springs) moves
         between neighbouring orbits by its whole ringing amplitude as the ringing's phase at the
         section shifts; measured in that amplitude it would dominate the arclength.
+    stop_reasons : dict of int to str, optional
+        The model check's stop codes in words (:mod:`railhunt.solver.status`), for the message of a
+        failed Newton or continuation step whose run stopped.
     symmetry : array_like (n,) of ±1, optional
         A reflection R (diagonal) with f(Rx) = R f(x): the orbits sought are the symmetric ones,
         x(t + T/2) = R x(t), as fixed points of x0 ↦ R φ(x0, T/2) (module docstring). ``n_steps`` is
@@ -327,7 +330,7 @@ class ShootingProblem:
                  state_names=None, state_units=None, parameter_name: str = "p", parameter_unit: str = "-",
                  observables=None, stability_tol: float = 1e-6, fd_eps_period: float | None = None,
                  workers: int = 1, compiled: bool = True, residual_scale=None, symmetry=None,
-                 arclength_scale=None):
+                 arclength_scale=None, stop_reasons=None):
         if fd not in ("forward", "central"):
             raise RailhuntInputError(f"fd must be 'forward' or 'central', got {fd!r}")
         if int(n_steps) < 4:
@@ -378,6 +381,8 @@ class ShootingProblem:
         self.workers = max(1, int(workers))
         self._pool = None
         self.n_runs = 0                     # integrations done (for benchmarks)
+        self.stop_reasons = dict(stop_reasons or {})
+        self.last_stop = None               # (status, parameter, why) of the last run that stopped
         if compiled:
             enable_cache(*(f for f in (rhs, self.hook, self.start, self.check, jac) if f is not None))
         self._kernel = flow_end_states
@@ -430,6 +435,7 @@ class ShootingProblem:
         if not (np.isfinite(period) and period > 0):
             out[:] = np.nan
             status[:] = -1
+            self.last_stop = (-1, float(p), f"a trial period of {period:.6g} s")
             return out, status
         args = self.args_of(p)
         if self.compiled and self.workers > 1 and x0s.shape[0] >= 2 * self.workers:
@@ -462,7 +468,19 @@ class ShootingProblem:
                 status[c] = code
                 out[c] = xs[ns - 1] if code == 0 else np.nan
         self.n_runs += x0s.shape[0]
+        if np.any(status != 0):
+            self.last_stop = (int(status[np.nonzero(status)[0][0]]), float(p), "")
         return out, status
+
+    def stop_text(self) -> str:
+        """The last stopped run in words ("" if none stopped)."""
+        if self.last_stop is None:
+            return ""
+        from railhunt.solver.status import status_message
+
+        code, p, why = self.last_stop
+        reason = why or status_message(code, math.nan, self.stop_reasons).split(" at t")[0]
+        return f"the last run that stopped ({self.parameter_name} = {p:.6g} {self.parameter_unit}): {reason}"
 
     def trajectory(self, x0, period: float, p: float, save_every: int = 1):
         """The orbit sampled every ``save_every`` steps: (t [s], x (k, n))."""
@@ -729,12 +747,21 @@ class PeriodicOrbit:
         return plot_orbit(self, ax=ax, **kwargs)
 
 
+#: Relative cut-off of the singular values in Newton's least-squares steps (here and in
+#: :mod:`railhunt.dynamics.continuation`). A dry-friction element that sticks all round a cycle
+#: leaves its friction state a neutral direction of the periodicity equations (any preload in the
+#: sticking band repeats): measured on the Y25 wagon's flange cycle, its centre-pivot pitch moments
+#: give singular values of 1e-8 and 2e-6 against 393 (scaled), and resolving them (cut-off 1e-13)
+#: put steps of 150 state scales into those moments; the minimum-norm step leaves them alone.
+LSTSQ_RCOND = 1e-9
+
+
 def _scaled_solve(a, b):
     """Least-squares (minimum-norm) solution of a x = b and the condition number of a."""
     try:
         s = np.linalg.svd(a, compute_uv=False)
         cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
-        x, *_ = np.linalg.lstsq(a, b, rcond=1e-13)
+        x, *_ = np.linalg.lstsq(a, b, rcond=LSTSQ_RCOND)
     except np.linalg.LinAlgError:
         return np.full(a.shape[1], np.nan), math.inf
     return x, cond

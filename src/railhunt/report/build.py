@@ -35,10 +35,6 @@ SEED = {
 }
 
 
-#: The wagon's nonlinear critical speed by ramp and bisection [m/s] (RK4 at 5e-5 s, ramp 0.02 m/s², then
-#: bisection; ± 0.03; measured for docs/continuation.md): the continuation section's comparison when
-#: the critical-speed section is not in the report.
-NONLINEAR_CRITICAL_BISECTION_M_S = 17.19
 
 #: The report's sections, in order: key (``--sections``) → title.
 SECTIONS = {"contact": "Contact geometry", "critical": "Critical speeds", "sweep": "Limit cycles versus speed",
@@ -50,7 +46,7 @@ SECTIONS = {"contact": "Contact geometry", "critical": "Critical speeds", "sweep
 REQUIRES = {"frequency": ("sweep",)}
 #: Wall time of the whole report on 2 cores [min], as measured by ``time railhunt report [--quick]``
 #: (the README and ``--help`` quote these; each report's header gives its own).
-REPORT_MINUTES = {"full": 16.6, "quick": 6.4}
+REPORT_MINUTES = {"full": 25.1, "quick": 8.2}
 
 
 @dataclass
@@ -229,21 +225,33 @@ class _Builder:
 
     def continuation(self, s: Section):
         from railhunt.report.branch import branch_section
-        from railhunt.studies.wagon_continuation import wagon_branch
+        from railhunt.studies.hunting import nonlinear_critical_speed
+        from railhunt.studies.wagon_continuation import CONTINUATION_CONTACT, wagon_branch
+        from railhunt.vehicle.wagon import WagonModel
 
-        v0 = 30.0
-        br = wagon_branch(self.params, from_speed=v0, to_speed=10.0, max_points=10 if self.quick else 60,
-                          checkpoint=self.data / "branch_checkpoint.npz",
+        # the branch needs the Hunt–Crossley contact (docs/continuation.md); the ramp and bisection
+        # are repeated on that model so that the fold is compared on the same model
+        hc = WagonModel(self.params.replace(**CONTINUATION_CONTACT))
+        v0, v_enter = 20.0, 30.0
+        br = wagon_branch(model=hc, from_speed=v0, enter_speed=v_enter, to_speed=10.0,
+                          max_points=10 if self.quick else 40, checkpoint=self.data / "branch_checkpoint.npz",
                           progress=lambda d: self.progress(f"branch: {d['parameter']:.2f} m/s, {d['points']} orbits"))
-        ncs = self.numbers.get("nonlinear_critical_speed_m_s")
-        # without the critical-speed section: the bisection value measured for docs/continuation.md
-        ref = ((ncs, "ramp and bisection, section Critical speeds") if ncs is not None and np.isfinite(ncs)
-               else (NONLINEAR_CRITICAL_BISECTION_M_S, "RK4 at 5e-5 s, ramp 0.02 m/s² then bisection, "
-                                                       "docs/continuation.md"))
-        sec = branch_section(br, start=f"the large cycle settled at {v0:g} m/s", reference=ref, note=(
-            "The wheels of the large cycle lift and land 4–9 times per period; Newton's method stops at the "
-            "noise of the flow map, and the multipliers are not resolved (the trivial one is not identifiable): "
-            "the crossings listed below are that noise, not bifurcations (docs/continuation.md, the Y25 wagon)."))
+        self.progress("branch: ramp and bisection on the Hunt–Crossley wagon")
+        ncs = nonlinear_critical_speed(model=hc, rate=0.05 if self.quick else 0.02,
+                                       refine_tol=0.25 if self.quick else 0.1)
+        self.numbers["nonlinear_critical_speed_hunt_crossley_m_s"] = ncs.speed
+        kv = self.numbers.get("nonlinear_critical_speed_m_s")
+        sec = branch_section(br, start=f"the large cycle entered at {v_enter:g} m/s and settled at {v0:g} m/s",
+                             reference=(ncs.speed, f"ramp and bisection on the same wagon, ± {ncs.uncertainty:.2f} m/s"),
+                             note=(
+            "The branch is computed with the Hunt–Crossley contact (contact.normal_damping_law = \"hunt_crossley\"), "
+            "whose normal force is continuous when a wheel lands: the wheels of the large cycle lift and land several "
+            "times per period, and with the default Kelvin–Voigt contact the jump of the force at landing leaves the "
+            "shooting map non-differentiable and Newton's method stalls (docs/continuation.md, the Y25 wagon)"
+            + (f"; the default wagon's nonlinear critical speed (section Critical speeds) is {kv:.2f} m/s"
+               if kv is not None and np.isfinite(kv) else "")
+            + ". The two multipliers near 1 belong to the centre pivots' pitch friction, which sticks all round "
+              "the cycle."))
         self.numbers["branch"] = sec["numbers"]
         s.text += sec["text"]
         s.tables += sec["tables"]

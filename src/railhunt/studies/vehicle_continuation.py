@@ -136,7 +136,8 @@ def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, 
                            fixed=fixed, scale=scale, parameter_scale=SPEED_SCALE, fd=fd, state_names=names,
                            state_units=[r[1] for r in table], workers=workers, parameter_name="speed",
                            parameter_unit="m/s", observables=observables(model), stability_tol=stability_tol,
-                           symmetry=symmetry, arclength_scale=rate_scales(model, scale, period))
+                           symmetry=symmetry, arclength_scale=rate_scales(model, scale, period),
+                           stop_reasons=H.stop_reasons(model))
 
 
 def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, settle: float = 10.0,

@@ -16,9 +16,13 @@ Set-up (:func:`wagon_shooting`):
   100 N), so that arclength and residuals weigh bodies and friction states alike; residual scales
   from the scatter of the settled motion (:func:`residual_scales`).
 
-On the elastic wagon the continuation stops within a few hundredths of a m/s of its start: the
-wheels lift off and strike the rail several times per period, and Newton's method stops at the
-map's noise (docs/continuation.md, "The Y25 wagon").
+On the elastic wagon the wheels lift off and land several times per period. With the
+Hunt–Crossley contact (``contact.normal_damping_law = "hunt_crossley"``, continuous at landing;
+:data:`CONTINUATION_CONTACT`) the shooting map is differentiable there and the branch of the large
+cycle runs through its fold; with the default Kelvin–Voigt contact Newton's method stalls at the
+map's noise within a few hundredths of a m/s (docs/continuation.md, "The Y25 wagon"). The
+perturbed wagon comes to rest below the onset of hunting, so a branch below it is entered on the
+large cycle at a higher speed (``enter_speed``).
 
 :func:`wagon_branch` settles the wagon on its large cycle at the start speed (a simulation),
 converges the orbit by Newton's method and follows it in the speed; the folds of the branch are the
@@ -36,6 +40,7 @@ from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
 from railhunt.dynamics.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section, crossing_states,
                                         find_periodic_orbit, section_crossings)
 from railhunt.studies.simulate import BODIES, simulate
+from railhunt.studies.vehicle_hunting import stop_reasons
 from railhunt.studies.vehicle_continuation import SPEED_SCALE, split_start
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
@@ -43,7 +48,7 @@ from railhunt.vehicle import layout as L
 from railhunt.vehicle.parameters import WagonParameters, load_parameters, to_dict
 from railhunt.vehicle.wagon import WagonModel
 
-__all__ = ["wagon_start", "body_observables", "wagon_shooting", "wagon_start_orbit", "wagon_branch",
+__all__ = ["CONTINUATION_CONTACT", "wagon_start", "body_observables", "wagon_shooting", "wagon_start_orbit", "wagon_branch",
            "WAGON_SECTION_STATE"]
 
 #: The phase condition: this state through zero, upwards — bogie 1 crossing the track centre.
@@ -60,8 +65,18 @@ WAGON_SECTION_STATE = "bogie1_y"
 #: 0.1 ms does (period and amplitudes within 0.05 % of RK4 at 25 µs, measured at 22 and 30 m/s).
 FLOW_DEFAULTS = {"rigid": ("rk4_split", 8e-4), "elastic": ("rk4", 1e-4)}
 
-#: Corrector tolerance per contact formulation (scaled residual, :func:`wagon_branch`).
-TOL_DEFAULTS = {"rigid": 1e-4, "elastic": 2e-3}
+#: Corrector tolerance per contact formulation and damping law (scaled residual,
+#: :func:`wagon_branch`): Newton's method on the Hunt–Crossley contact reaches 1e-5–1e-4; on the
+#: Kelvin–Voigt contact, whose force jumps when a wheel lands, it stalls at ~1e-2 (2e-3 with the
+#: residual scales of :func:`residual_scales`).
+TOL_DEFAULTS = {"rigid": 1e-4, "hunt_crossley": 1e-4, "kelvin_voigt": 2e-3}
+
+#: The parameter change under which the wagon's branch of cycles is computed by the report and the
+#: benchmark (the default parameters keep the Kelvin–Voigt contact of the published numbers).
+CONTINUATION_CONTACT = {"contact.normal_damping_law": "hunt_crossley"}
+
+#: Relative finite-difference step of the monodromy matrix (of the state scales).
+FD_EPS = 1e-6
 
 #: Standard deviations of a state's return jitter on the settled motion that its residual may keep
 #: (:func:`residual_scales`).
@@ -106,6 +121,13 @@ def _scale_from(states) -> np.ndarray:
     return np.maximum(half, floor)
 
 
+def default_tolerance_key(model: WagonModel) -> str:
+    """The key of :data:`TOL_DEFAULTS` for a model: "rigid", or the elastic contact's damping law."""
+    if getattr(model, "formulation", "rigid") == "rigid":
+        return "rigid"
+    return model.params.contact.normal_damping_law
+
+
 def flow_defaults(model: WagonModel, method: str | None = None, dt: float | None = None) -> tuple[str, float]:
     """The flow map's (method, step [s]): the given ones, else :data:`FLOW_DEFAULTS` of the model's formulation."""
     m0, dt0 = FLOW_DEFAULTS[getattr(model, "formulation", "rigid")]
@@ -134,7 +156,7 @@ def residual_scales(scale, jitter, tol: float) -> np.ndarray:
 
 def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str | None = None,
                    dt: float | None = None, fd: str = "forward", stability_tol: float = 0.02,
-                   speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None) -> ShootingProblem:
+                   fd_eps: float = FD_EPS, speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None) -> ShootingProblem:
     """The shooting problem of the wagon's hunting cycles, parameter the speed V [m/s].
 
     Parameters
@@ -178,10 +200,11 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
 
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=hook, start=start, check=K.vehicle_check, fixed=[L.ws(i, 2) for i in range(4)],
-                           scale=scale, parameter_scale=speed_scale, fd=fd, state_names=names, state_units=units,
+                           scale=scale, parameter_scale=speed_scale, fd=fd, fd_eps=fd_eps, state_names=names, state_units=units,
                            workers=workers,
                            parameter_name="speed", parameter_unit="m/s", observables=body_observables(model),
-                           stability_tol=stability_tol, residual_scale=residual_scale)
+                           stability_tol=stability_tol, residual_scale=residual_scale,
+                           stop_reasons=stop_reasons(model))
 
 
 @dataclass
@@ -205,7 +228,7 @@ class WagonStart:
 def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float = 20.0, method: str | None = None,
                       dt: float | None = None, tol: float = 1e-3, max_iter: int = 15, fd: str = "forward",
                       perturb_y: float = 0.005, stability_tol: float = 0.02, workers: int = 1,
-                      x0=None) -> WagonStart:
+                      x0=None, fd_eps: float = FD_EPS) -> WagonStart:
     """Settle the wagon at ``speed`` and converge its cycle by Newton's method.
 
     The settling run uses the flow map's own integrator and step (its samples are states of the
@@ -228,7 +251,7 @@ def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float =
         raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the wagon settles)")
     scale = _scale_from(r.states[last])
     sh = wagon_shooting(model, period=float(np.mean(np.diff(tc))), scale=scale, method=method, dt=dt, fd=fd,
-                        stability_tol=stability_tol, workers=workers)
+                        stability_tol=stability_tol, workers=workers, fd_eps=fd_eps)
     tc, xc = crossing_states(sh, r.t[last], r.states[last], float(speed), dt, direction=1)
     if tc.size < 2:
         raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the wagon settles)")
@@ -253,7 +276,8 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
                  ds: float = 10.0, ds_max: float = 20.0, ds_min: float = 0.05, max_points: int = 60,
                  tol: float | None = None, settle: float = 20.0, checkpoint=None, progress=None, fd: str = "forward",
                  locate: bool = True, predictor: str = "secant", max_turn_deg: float = 60.0,
-                 stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1, x0=None) -> Branch:
+                 stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1, x0=None, fd_eps: float = FD_EPS,
+                 enter_speed: float | None = None) -> Branch:
     """The branch of hunting cycles from the large cycle at ``from_speed`` towards ``to_speed``.
 
     The continuation turns at the folds; it stops when the speed leaves [min, max] of the two
@@ -275,10 +299,16 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
     max_points : int
     tol : float, optional
         Corrector tolerance on the scaled residual [-] (default :data:`TOL_DEFAULTS`: rigid 1e-4,
-        measured noise floor ~1e-5–8e-5 of its map; elastic 2e-3 of every state's half amplitude,
-        or 5 σ of its scatter (:func:`residual_scales`): Newton stalls at ~1e-2 in the plain scale).
+        measured noise floor ~1e-5–8e-5 of its map; elastic Hunt–Crossley 1e-4 (residuals
+        1e-5–1e-4 measured); elastic Kelvin–Voigt 2e-3 of every state's half amplitude, or 5 σ of
+        its scatter (:func:`residual_scales`): Newton stalls at ~1e-2 in the plain scale).
     x0 : ndarray, optional
         Start state of the settling run (e.g. a state on the large cycle at a nearby speed).
+    enter_speed : float, optional
+        Settle the perturbed wagon on its large cycle at this speed first [m/s] (``settle`` s) and
+        start the settling at ``from_speed`` from its end state: below the onset of hunting (about
+        26 m/s) the perturbed wagon comes to rest, while the large cycle exists down to the fold.
+        Not used when ``x0`` is given.
     settle : float
         Simulated time before the first orbit [s].
     checkpoint : path, optional
@@ -303,24 +333,34 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
             raise RailhuntInputError(f"{name} must be a positive speed [m/s], got {v!r}")
     if from_speed == to_speed:
         raise RailhuntInputError("from_speed and to_speed must differ")
+    if enter_speed is not None and not (np.isfinite(enter_speed) and enter_speed > 0):
+        raise RailhuntInputError(f"enter_speed must be a positive speed [m/s], got {enter_speed!r}")
     params = params if params is not None else (model.params if model is not None else load_parameters())
     model = model or WagonModel(params)
     method, dt = flow_defaults(model, method, dt)
-    tol = float(tol if tol is not None else TOL_DEFAULTS[getattr(model, "formulation", "rigid")])
+    tol = float(tol if tol is not None else TOL_DEFAULTS[default_tolerance_key(model)])
     signature = json.dumps({"params": to_dict(params), "from": from_speed, "to": to_speed, "method": method,
-                            "dt": dt, "tol": tol, "fd": fd, "settle": settle,
-                            "x0": None if x0 is None else np.asarray(x0, float).tolist()}, sort_keys=True)
+                            "dt": dt, "tol": tol, "fd": fd, "fd_eps": fd_eps, "settle": settle,
+                            "x0": None if x0 is None else np.asarray(x0, float).tolist(),
+                            "enter_speed": enter_speed}, sort_keys=True)
     restored = Branch.load_checkpoint(checkpoint, signature) if checkpoint else None
     if restored is not None and restored.points and "scale" in restored.extra:
         # resume: the problem is rebuilt from what the checkpoint kept, without settling again
         sh = wagon_shooting(model, period=restored.extra["period0"], scale=np.array(restored.extra["scale"]),
                             method=method, dt=dt, fd=fd, stability_tol=stability_tol, workers=workers,
-                            residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])))
+                            fd_eps=fd_eps, residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])))
         orbit, extra = None, restored.extra
     else:
         restored = None
+        if enter_speed is not None and x0 is None:
+            r = simulate(model=model, speed=float(enter_speed), duration=float(settle), perturb_y=0.005,
+                         method=method, dt=dt, output_interval=dt * math.ceil(5e-3 / dt - 1e-9))
+            if r.status != "ok":
+                raise RailhuntInputError(f"cannot enter the large cycle at {enter_speed:g} m/s: {r.message}")
+            x0 = r.states[-1]
         start = wagon_start_orbit(model, from_speed, settle=settle, method=method, dt=dt, fd=fd, tol=tol,
-                                  max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0)
+                                  max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0,
+                                  fd_eps=fd_eps)
         if start.orbit.status != "ok":
             return Branch(status="failed", message=f"failed: the start orbit at {from_speed:g} m/s did not converge "
                                                    f"(guess residual {start.guess_residual:.3g}): {start.orbit.message}",
@@ -337,6 +377,9 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
                                     broyden_iter=broyden_iter, max_corrector=60 if broyden_iter < 0 else 12,
                                     fast_iter=20 if broyden_iter < 0 else 6, slow_iter=40 if broyden_iter < 0 else 10,
                                     locate_floquet=False)
+    if br.status != "ok" and default_tolerance_key(model) == "kelvin_voigt":
+        br.message += ("; with the Kelvin–Voigt contact the force jump at wheel landing leaves the shooting map "
+                       "non-differentiable: set contact.normal_damping_law = \"hunt_crossley\" (docs/continuation.md)")
     n = br.drop_isolated_crossings()
     if n:
         br.message += (f"; {n} multiplier crossing(s) undone at the next point dropped as noise "

@@ -287,6 +287,7 @@ def assemble(desc: VehicleDescription, *, creep: bool = True, friction: bool = T
         rw[i, G.RW_N0] = n0
         rw[i, G.RW_MU] = ws.friction_coefficient
         rw[i, G.RW_DAMP] = ws.normal_damping
+        rw[i, G.RW_DAMP_LAW] = W.DAMPING_LAWS[ws.normal_damping_law]
         rw[i, G.RW_Y0], rw[i, G.RW_DY], rw[i, G.RW_N] = y0, dy, arr.shape[0]
         rw[i, G.RW_YLIM] = ylim
         rw[i, G.RW_SHEAR] = ws.shear_modulus

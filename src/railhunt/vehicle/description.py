@@ -49,8 +49,8 @@ _ELEMENT_COMMON = {"name", "kind", "bodies", "at", "points", "offsets", "directi
                    "each", "source", "record"}
 _BODY_KEYS = {"name", "mass", "inertia", "position", "coordinates", "follows", "each", "source"}
 _WHEELSET_KEYS = {"name", "mass", "inertia", "position", "coordinates", "contact", "formulation",
-                  "friction_coefficient", "normal_damping", "gyroscopic", "roll_moment_lever", "spin_moment",
-                  "shear_modulus", "each", "source"}
+                  "friction_coefficient", "normal_damping", "normal_damping_law", "gyroscopic", "roll_moment_lever",
+                  "spin_moment", "shear_modulus", "each", "source"}
 _CONTACT_KEYS = {
     "profiles": {"name", "kind", "wheel", "rail", "rail_inclination", "gauge", "tape_circle_distance",
                  "wheel_radius", "y_max", "dy", "shear_modulus", "poisson_ratio", "nominal_load",
@@ -83,6 +83,7 @@ class WheelsetSpec(BodySpec):
     formulation: str = "rigid"
     friction_coefficient: float = 0.3
     normal_damping: float = 0.0      # [N s/m] per contact point (elastic)
+    normal_damping_law: str = "kelvin_voigt"    # or "hunt_crossley" (elastic; equations §W7)
     gyroscopic: str = "axisymmetric"
     roll_moment_lever: str = "full"
     spin_moment: bool = True
@@ -412,7 +413,8 @@ def build_description(data: dict, source: str, base: Path | None = None,
                     raise RailhuntInputError(f"{where}: {key} must not be negative")
                 setattr(spec, key, value)
         for key, choices in (("gyroscopic", ("axisymmetric", "body_euler")),
-                             ("roll_moment_lever", ("full", "lateral_only"))):
+                             ("roll_moment_lever", ("full", "lateral_only")),
+                             ("normal_damping_law", ("hunt_crossley", "kelvin_voigt"))):
             if key in item:
                 value = ev.text(item[key], key)
                 if value not in choices:

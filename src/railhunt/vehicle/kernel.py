@@ -63,8 +63,8 @@ IW_ROLL_LEVER = 16       # table_reference: 1 roll moment with the whole lever, 
 IW_SPIN_MOMENT = 17      # table_reference: 1 spin creep moment, 0 none (§5)
 N_IW = 18
 RW_M, RW_IX, RW_IY, RW_IZ, RW_RC0, RW_N0, RW_MU, RW_DAMP = 0, 1, 2, 3, 4, 5, 6, 7
-RW_Y0, RW_DY, RW_N, RW_YLIM, RW_SHEAR = 8, 9, 10, 11, 12
-N_RW = 13
+RW_Y0, RW_DY, RW_N, RW_YLIM, RW_SHEAR, RW_DAMP_LAW = 8, 9, 10, 11, 12, 13
+N_RW = 14
 
 GYRO_AXISYMMETRIC = 0
 GYRO_BODY_EULER = 1
@@ -498,7 +498,7 @@ def vehicle_eval(t, x, dxdt, g, tab, sp_t, sp_v, minv, tsv, aux, work, ref, iw, 
         if form == ELASTIC:
             elastic_wheelset(V, Om, xwd, ywd, zwd, psiwd, cpsi, spsi, cphi, sphi, phiwd, work[u + 2] - zr,
                              phiw - phir, zwd - dz * ywd, phiwd - dphi * ywd, phir, tb, ti, ts, h, rw[i, RW_DAMP],
-                             rw[i, RW_N0], rw[i, RW_MU], creep_on, work, aux, ja0)
+                             int(rw[i, RW_DAMP_LAW]), rw[i, RW_N0], rw[i, RW_MU], creep_on, work, aux, ja0)
             dxdt[iw[i, IW_YD]] = (work[E_W + 3] + sfy) / mw
             dxdt[iw[i, IW_ZD]] = (work[E_W + 4] + sfz) / mw - grav
             dxdt[iw[i, IW_ROLLD]] = (work[E_W + 5] + smx + gyro_roll) / iwx

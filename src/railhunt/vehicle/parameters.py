@@ -100,6 +100,8 @@ class Contact:
     formulation: str = field(metadata={"unit": "", "doc": "wheel-rail contact: rigid (seed) or elastic",
                                        "choices": ("rigid", "elastic")})
     normal_damping: float = _q("N s/m", "elastic contact: viscous normal damping per contact point", low_open=False)
+    normal_damping_law: str = field(metadata={"unit": "", "doc": "elastic contact: how the damping enters the normal "
+                                              "force", "choices": ("hunt_crossley", "kelvin_voigt")})
     rigid_spreading_load: float = _q("-", "vertical load spreading the rigid table's jumps, x static wheel load "
                                      "(0 = raw rigid table)", low_open=False, high=5.0)
 

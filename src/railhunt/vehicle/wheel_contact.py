@@ -26,6 +26,11 @@ ELASTIC = 1
 TABLE_REFERENCE = 2
 FORMULATIONS = {"rigid": RIGID, "elastic": ELASTIC, "table_reference": TABLE_REFERENCE}
 
+# Damping laws of the elastic normal force (eqs. §W7)
+HUNT_CROSSLEY = 0    # N = C δ^1.5 (1 + c δ̇ / N0): continuous when a contact closes
+KELVIN_VOIGT = 1     # N = C δ^1.5 + c δ̇: jumps by c δ̇ when a contact closes
+DAMPING_LAWS = {"hunt_crossley": HUNT_CROSSLEY, "kelvin_voigt": KELVIN_VOIGT}
+
 
 # --- contact-table columns (SI) -------------------------------------------------------------------
 T_LIFT, T_ROLL, T_DLIFT, T_DROLL = 0, 1, 2, 3
@@ -232,7 +237,7 @@ def _wheel_aux(aux, ja, s, normal, work, cw, ww, add):
 
 @numba.njit(cache=True, inline="always")
 def elastic_wheelset(V, Om, xd, yd, zd, psid, cpsi, spsi, cphi, sphi, phid, dzw, dphiw, dzw_rate, dphiw_rate,
-                     phir, tab, ti, ts, h, damping, n0, mu, creep_on, work, aux, ja0):
+                     phir, tab, ti, ts, h, damping, damping_law, n0, mu, creep_on, work, aux, ja0):
     """Contact forces on a wheelset with free vertical position and roll (eqs. §W7).
 
     Each wheel has up to two contact points from the table (T_E_* columns): their normal gap
@@ -240,9 +245,12 @@ def elastic_wheelset(V, Om, xd, yd, zd, psid, cpsi, spsi, cphi, sphi, phid, dzw,
     and Hertz coefficients. ``dzw``, ``dphiw`` are the wheelset's vertical position and roll
     minus the rigid pose at its y (``dzw_rate``, ``dphiw_rate`` their rates); a point's approach
     is its gap closed by the displacement of the wheel material there,
-    δ = −g − n·(Δz e_z + Δφ e_x × r), and its normal force N = max(0, C δ^1.5 + c δ̇) (Hertz with
-    a viscous part c = ``damping`` [N s/m], zero when the wheel lifts; the rate δ̇ holds the
-    change of the gap with y). Each loaded point carries its own creep forces
+    δ = −g − n·(Δz e_z + Δφ e_x × r), and its normal force Hertz's C δ^1.5 with a viscous part,
+    zero when the wheel lifts (the rate δ̇ holds the change of the gap with y). ``damping_law``
+    :data:`HUNT_CROSSLEY`: N = max(0, C δ^1.5 (1 + c δ̇/N0)) (Hunt & Crossley 1975: the damping
+    grows with the Hertz force, c = ``damping`` [N s/m] at the nominal load N0 = ``n0`` [N], and N
+    is continuous when a contact closes); :data:`KELVIN_VOIGT`: N = max(0, C δ^1.5 + c δ̇), which
+    jumps by c δ̇ at closing. Each loaded point carries its own creep forces
     (Shen–Hedrick–Elkins with its own coefficients and load).
 
     Writes work[E_W:E_W+8] = (N_left, N_right, F_x, F_y, F_z, M_x, M_y, M_z): the normal loads
@@ -280,7 +288,11 @@ def elastic_wheelset(V, Om, xd, yd, zd, psid, cpsi, spsi, cphi, sphi, phid, dzw,
             dphir_m = s * dphiw_rate
             gap_rate = dgap * yd
             delta_rate = -gap_rate - (ny * (-dphir_m * rz) + nz * (dzw_rate + dphir_m * ry))
-            normal = _lin(tab, ti, ts, c + T_E_HERTZ) * delta * math.sqrt(delta) + damping * delta_rate
+            normal = _lin(tab, ti, ts, c + T_E_HERTZ) * delta * math.sqrt(delta)
+            if damping_law == HUNT_CROSSLEY:
+                normal *= 1.0 + damping * delta_rate / n0
+            else:
+                normal += damping * delta_rate
             if normal <= 0.0:         # the damper cannot pull the wheel onto the rail
                 continue
             _wheel_kinematics(s, V, Om, xd, yd, zd, psid, cpsi, spsi, cphi, sphi, phid, ny, nz, ry, rz, work, 0)
