@@ -73,11 +73,9 @@ def cooperrider(points, workers):
 
 
 def wagon(points, workers):
-    from railhunt.studies.wagon_continuation import CONTINUATION_CONTACT, wagon_branch, wagon_start_orbit
-    from railhunt.vehicle.parameters import load_parameters
-    from railhunt.vehicle.wagon import WagonModel
+    from railhunt.studies.wagon_continuation import continuation_wagon, wagon_branch, wagon_start_orbit
 
-    model = WagonModel(load_parameters().replace(**CONTINUATION_CONTACT))      # Hunt–Crossley contact
+    model = continuation_wagon()      # Hunt–Crossley contact
     out = {}
     t = time.perf_counter()
     st = wagon_start_orbit(model, 30.0)

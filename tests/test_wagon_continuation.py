@@ -30,11 +30,9 @@ def test_continue_bad_options(tmp_path, args, words):
 @pytest.fixture(scope="module")
 def wagon():
     # the branch of cycles needs the Hunt–Crossley contact (docs/continuation.md)
-    from railhunt.studies.wagon_continuation import CONTINUATION_CONTACT
-    from railhunt.vehicle.parameters import load_parameters
-    from railhunt.vehicle.wagon import WagonModel
+    from railhunt.studies.wagon_continuation import continuation_wagon
 
-    return WagonModel(load_parameters().replace(**CONTINUATION_CONTACT))
+    return continuation_wagon()
 
 
 @pytest.fixture(scope="module")

@@ -42,6 +42,7 @@ import numpy as np
 from railhunt.errors import RailhuntInputError
 from railhunt.solver.cache import enable_cache
 from railhunt.solver.rk4 import no_check, plain_hook, rk4_hooked
+from railhunt.solver.status import status_message
 
 __all__ = ["LSTSQ_RCOND", "no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
            "ShootingProblem", "Linearization", "PeriodicOrbit", "find_periodic_orbit",
@@ -476,8 +477,6 @@ class ShootingProblem:
         """The last stopped run in words ("" if none stopped)."""
         if self.last_stop is None:
             return ""
-        from railhunt.solver.status import status_message
-
         code, p, why = self.last_stop
         reason = why or status_message(code, math.nan, self.stop_reasons).split(" at t")[0]
         return f"the last run that stopped ({self.parameter_name} = {p:.6g} {self.parameter_unit}): {reason}"

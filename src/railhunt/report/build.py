@@ -226,12 +226,11 @@ class _Builder:
     def continuation(self, s: Section):
         from railhunt.report.branch import branch_section
         from railhunt.studies.hunting import nonlinear_critical_speed
-        from railhunt.studies.wagon_continuation import CONTINUATION_CONTACT, wagon_branch
-        from railhunt.vehicle.wagon import WagonModel
+        from railhunt.studies.wagon_continuation import continuation_wagon, wagon_branch
 
         # the branch needs the Hunt–Crossley contact (docs/continuation.md); the ramp and bisection
         # are repeated on that model so that the fold is compared on the same model
-        hc = WagonModel(self.params.replace(**CONTINUATION_CONTACT))
+        hc = continuation_wagon(self.params)
         v0, v_enter = 20.0, 30.0
         br = wagon_branch(model=hc, from_speed=v0, enter_speed=v_enter, to_speed=10.0,
                           max_points=10 if self.quick else 40, checkpoint=self.data / "branch_checkpoint.npz",

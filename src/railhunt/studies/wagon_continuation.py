@@ -48,8 +48,8 @@ from railhunt.vehicle import layout as L
 from railhunt.vehicle.parameters import WagonParameters, load_parameters, to_dict
 from railhunt.vehicle.wagon import WagonModel
 
-__all__ = ["CONTINUATION_CONTACT", "wagon_start", "body_observables", "wagon_shooting", "wagon_start_orbit", "wagon_branch",
-           "WAGON_SECTION_STATE"]
+__all__ = ["CONTINUATION_CONTACT", "continuation_wagon", "wagon_start", "body_observables", "wagon_shooting", "wagon_start_orbit",
+           "wagon_branch", "WAGON_SECTION_STATE"]
 
 #: The phase condition: this state through zero, upwards — bogie 1 crossing the track centre.
 #: Not its lateral velocity through zero (the extreme of the motion): there the leading wheels are
@@ -74,9 +74,6 @@ TOL_DEFAULTS = {"rigid": 1e-4, "hunt_crossley": 1e-4, "kelvin_voigt": 2e-3}
 #: The parameter change under which the wagon's branch of cycles is computed by the report and the
 #: benchmark (the default parameters keep the Kelvin–Voigt contact of the published numbers).
 CONTINUATION_CONTACT = {"contact.normal_damping_law": "hunt_crossley"}
-
-#: Relative finite-difference step of the monodromy matrix (of the state scales).
-FD_EPS = 1e-6
 
 #: Standard deviations of a state's return jitter on the settled motion that its residual may keep
 #: (:func:`residual_scales`).
@@ -121,6 +118,11 @@ def _scale_from(states) -> np.ndarray:
     return np.maximum(half, floor)
 
 
+def continuation_wagon(params: WagonParameters | None = None) -> WagonModel:
+    """The wagon of ``params`` (default: the embedded one) with :data:`CONTINUATION_CONTACT`."""
+    return WagonModel((params or load_parameters()).replace(**CONTINUATION_CONTACT))
+
+
 def default_tolerance_key(model: WagonModel) -> str:
     """The key of :data:`TOL_DEFAULTS` for a model: "rigid", or the elastic contact's damping law."""
     if getattr(model, "formulation", "rigid") == "rigid":
@@ -156,7 +158,7 @@ def residual_scales(scale, jitter, tol: float) -> np.ndarray:
 
 def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str | None = None,
                    dt: float | None = None, fd: str = "forward", stability_tol: float = 0.02,
-                   fd_eps: float = FD_EPS, speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None) -> ShootingProblem:
+                   speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None) -> ShootingProblem:
     """The shooting problem of the wagon's hunting cycles, parameter the speed V [m/s].
 
     Parameters
@@ -200,11 +202,22 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
 
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=hook, start=start, check=K.vehicle_check, fixed=[L.ws(i, 2) for i in range(4)],
-                           scale=scale, parameter_scale=speed_scale, fd=fd, fd_eps=fd_eps, state_names=names, state_units=units,
+                           scale=scale, parameter_scale=speed_scale, fd=fd, state_names=names, state_units=units,
                            workers=workers,
                            parameter_name="speed", parameter_unit="m/s", observables=body_observables(model),
                            stability_tol=stability_tol, residual_scale=residual_scale,
                            stop_reasons=stop_reasons(model))
+
+
+def _settle(model: WagonModel, speed: float, settle: float, method: str, dt: float, *, perturb_y: float = 0.005,
+            x0=None, what: str = "settle"):
+    """A run of ``settle`` s at ``speed`` with the flow map's own integrator and step (its samples are
+    states of the same discrete map), sampled every ~5 ms; an error names ``what`` it was for."""
+    r = simulate(model=model, speed=float(speed), duration=float(settle), perturb_y=perturb_y, x0=x0,
+                 method=method, dt=dt, output_interval=dt * math.ceil(5e-3 / dt - 1e-9))
+    if r.status != "ok":
+        raise RailhuntInputError(f"cannot {what} at {speed:g} m/s: {r.message}")
+    return r
 
 
 @dataclass
@@ -228,7 +241,7 @@ class WagonStart:
 def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float = 20.0, method: str | None = None,
                       dt: float | None = None, tol: float = 1e-3, max_iter: int = 15, fd: str = "forward",
                       perturb_y: float = 0.005, stability_tol: float = 0.02, workers: int = 1,
-                      x0=None, fd_eps: float = FD_EPS) -> WagonStart:
+                      x0=None) -> WagonStart:
     """Settle the wagon at ``speed`` and converge its cycle by Newton's method.
 
     The settling run uses the flow map's own integrator and step (its samples are states of the
@@ -238,10 +251,7 @@ def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float =
     displaced by ``perturb_y`` [m]).
     """
     method, dt = flow_defaults(model, method, dt)
-    r = simulate(model=model, speed=float(speed), duration=float(settle), perturb_y=perturb_y, x0=x0,
-                 method=method, dt=dt, output_interval=dt * math.ceil(5e-3 / dt - 1e-9))
-    if r.status != "ok":
-        raise RailhuntInputError(f"cannot start the branch at {speed:g} m/s: {r.message}")
+    r = _settle(model, speed, settle, method, dt, perturb_y=perturb_y, x0=x0, what="start the branch")
     last = r.t >= r.t[-1] - 0.5 * settle
     names = [row[0] for row in _state_table(model)]
     sec = coordinate_section(_n_state(model), names.index(WAGON_SECTION_STATE), 0.0)
@@ -251,7 +261,7 @@ def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float =
         raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the wagon settles)")
     scale = _scale_from(r.states[last])
     sh = wagon_shooting(model, period=float(np.mean(np.diff(tc))), scale=scale, method=method, dt=dt, fd=fd,
-                        stability_tol=stability_tol, workers=workers, fd_eps=fd_eps)
+                        stability_tol=stability_tol, workers=workers)
     tc, xc = crossing_states(sh, r.t[last], r.states[last], float(speed), dt, direction=1)
     if tc.size < 2:
         raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the wagon settles)")
@@ -276,7 +286,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
                  ds: float = 10.0, ds_max: float = 20.0, ds_min: float = 0.05, max_points: int = 60,
                  tol: float | None = None, settle: float = 20.0, checkpoint=None, progress=None, fd: str = "forward",
                  locate: bool = True, predictor: str = "secant", max_turn_deg: float = 60.0,
-                 stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1, x0=None, fd_eps: float = FD_EPS,
+                 stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1, x0=None,
                  enter_speed: float | None = None) -> Branch:
     """The branch of hunting cycles from the large cycle at ``from_speed`` towards ``to_speed``.
 
@@ -340,7 +350,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
     method, dt = flow_defaults(model, method, dt)
     tol = float(tol if tol is not None else TOL_DEFAULTS[default_tolerance_key(model)])
     signature = json.dumps({"params": to_dict(params), "from": from_speed, "to": to_speed, "method": method,
-                            "dt": dt, "tol": tol, "fd": fd, "fd_eps": fd_eps, "settle": settle,
+                            "dt": dt, "tol": tol, "fd": fd, "settle": settle,
                             "x0": None if x0 is None else np.asarray(x0, float).tolist(),
                             "enter_speed": enter_speed}, sort_keys=True)
     restored = Branch.load_checkpoint(checkpoint, signature) if checkpoint else None
@@ -348,19 +358,14 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
         # resume: the problem is rebuilt from what the checkpoint kept, without settling again
         sh = wagon_shooting(model, period=restored.extra["period0"], scale=np.array(restored.extra["scale"]),
                             method=method, dt=dt, fd=fd, stability_tol=stability_tol, workers=workers,
-                            fd_eps=fd_eps, residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])))
+                            residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])))
         orbit, extra = None, restored.extra
     else:
         restored = None
         if enter_speed is not None and x0 is None:
-            r = simulate(model=model, speed=float(enter_speed), duration=float(settle), perturb_y=0.005,
-                         method=method, dt=dt, output_interval=dt * math.ceil(5e-3 / dt - 1e-9))
-            if r.status != "ok":
-                raise RailhuntInputError(f"cannot enter the large cycle at {enter_speed:g} m/s: {r.message}")
-            x0 = r.states[-1]
+            x0 = _settle(model, enter_speed, settle, method, dt, what="enter the large cycle").states[-1]
         start = wagon_start_orbit(model, from_speed, settle=settle, method=method, dt=dt, fd=fd, tol=tol,
-                                  max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0,
-                                  fd_eps=fd_eps)
+                                  max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0)
         if start.orbit.status != "ok":
             return Branch(status="failed", message=f"failed: the start orbit at {from_speed:g} m/s did not converge "
                                                    f"(guess residual {start.guess_residual:.3g}): {start.orbit.message}",
