@@ -88,6 +88,53 @@ def test_wagon_orbit_multipliers_are_resolved(start30):
     assert all(np.min(np.abs(top[1] - m)) < 0.01 for m in top[0][:2]), top
 
 
+def test_wagon_branch_in_the_creep_friction_coefficient(wagon, start30):
+    # Continuation in a parameter at a fixed speed (the same code as in the speed): from the 30 m/s
+    # cycle, the wheel–rail friction coefficient μ = 0.3 → 0.29. The orbit it reaches is periodic on
+    # the wagon assembled anew with that μ (its own shooting map, the branch's step count and
+    # scales), and not on the wagon at μ = 0.3.
+    from railhunt.studies.wagon_continuation import wagon_parameter_branch, wagon_shooting
+    from railhunt.vehicle.wagon import WagonModel
+
+    key = "contact.friction_coefficient"
+    br = wagon_parameter_branch(model=wagon, parameter=key, to_value=0.29, speed=30.0, x0=start30.orbit.state,
+                                settle=4.0, max_points=2)
+    assert br.status == "ok", br.message
+    assert br.parameter_name == key and br.parameter_unit == "-" and br.extra["speed"] == 30.0
+    last = br.points[-1]
+    assert 0.29 <= last.parameter < 0.3
+
+    def closure(model):
+        sh = wagon_shooting(model, period=br.extra["period0"], scale=np.array(br.extra["scale"]),
+                            residual_scale=np.array(br.extra["residual_scale"]))
+        sh.base = br.base.copy()
+        return float(np.max(np.abs(sh.residual(last.u, 30.0) / sh.f_scale())))
+
+    assert closure(WagonModel(wagon.params.replace(**{key: float(last.parameter)}))) < 1e-4
+    assert closure(wagon) > 1e-3
+
+
+@pytest.mark.slow
+def test_wagon_branch_in_mu_meets_the_ramp(wagon):
+    # Two ways to the edge of the large cycle in the (μ, V) plane: at 18 m/s the branch in the
+    # creep law's μ, followed down from 0.3, is stable to some μ_end and then loses its stability;
+    # ramp and bisection in the speed at μ_end must find the cycle's end at 18 m/s (within the
+    # issue's 0.2 m/s). Measured: stable to μ = 0.2229, a complex pair through the unit circle at
+    # 0.2222; ramp and bisection at μ = 0.222: 18.01 ± 0.04 m/s (docs/continuation.md).
+    from railhunt.studies.hunting import nonlinear_critical_speed
+    from railhunt.studies.wagon_continuation import continuation_wagon, wagon_parameter_branch
+
+    key = "contact.friction_coefficient"
+    br = wagon_parameter_branch(model=wagon, parameter=key, to_value=0.15, speed=18.0, enter_speed=30.0,
+                                max_points=40)
+    stable = [pt.parameter for pt in br.points if pt.stable]
+    assert br.points[0].stable and not all(pt.stable for pt in br.points), br.message
+    mu_end = min(stable)
+    assert 0.15 < mu_end < 0.29
+    ramp = nonlinear_critical_speed(model=continuation_wagon(wagon.params.replace(**{key: mu_end})))
+    assert abs(ramp.speed - 18.0) < 0.2, (mu_end, ramp.message)
+
+
 @pytest.mark.slow
 def test_kelvin_voigt_contact_breaks_the_map(wagon):
     # The evidence for the damping law (docs/continuation.md): the same cycle with N = C δ^1.5 + c δ̇

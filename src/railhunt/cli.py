@@ -802,7 +802,8 @@ def report_command(
 def continue_command(
     out: Path = typer.Option(..., "--out", help="Output directory; a checkpoint there lets an interrupted run resume."),
     from_speed: float = typer.Option(30.0, "--from-speed", help="Start speed [m/s]: the wagon settles on its large cycle there."),
-    to: float = typer.Option(10.0, "--to", help="Speed towards which the branch is followed first [m/s]."),
+    to: float = typer.Option(10.0, "--to", help="Speed towards which the branch is followed first [m/s]; with --parameter, the value of the parameter [its unit]."),
+    parameter: Optional[str] = typer.Option(None, "--parameter", help="Continue in this parameter at the fixed speed --from-speed instead of the speed: a key of the parameter file (e.g. primary.impact_stiffness) or, with --vehicle, a name of the description's [parameters]; from its value (file, --set) towards --to."),
     params: Optional[Path] = typer.Option(None, "--params", help=_PARAMS_HELP),
     settings: Optional[list[str]] = typer.Option(None, "--set", help=_SET_HELP),
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
@@ -817,7 +818,8 @@ def continue_command(
     vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
     from_hopf: bool = typer.Option(False, "--from-hopf", help="With --vehicle: start at the Hopf point of the stationary run (the linear critical speed, searched from --to up to 250 m/s) instead of a settled cycle; --from-speed is then not used."),
 ):
-    """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed.
+    """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed, or in
+    one parameter at a fixed speed (--parameter).
 
     The Y25 wagon's branch needs the Hunt–Crossley contact (--set contact.normal_damping_law=hunt_crossley;
     the default Kelvin–Voigt contact's force jump at wheel landing stops Newton's method) and, below
@@ -825,10 +827,15 @@ def continue_command(
     """
     import json
 
-    for name, v in (("--from-speed", from_speed), ("--to", to)):
+    if parameter is not None and not np.isfinite(to):
+        raise RailhuntInputError(f"--to must be a finite value of {parameter}, got {to:g}")
+    speeds = [("--from-speed", from_speed)] + ([("--to", to)] if parameter is None else [])
+    for name, v in speeds:
         if not (np.isfinite(v) and v > 0):
             raise RailhuntInputError(f"{name} must be a positive speed [m/s], got {v:g}")
-    if from_speed == to and not from_hopf:
+    if parameter is not None and from_hopf:
+        raise RailhuntInputError("--parameter starts from a settled cycle at --from-speed, not from a Hopf point")
+    if from_speed == to and not from_hopf and parameter is None:
         raise RailhuntInputError("--from-speed and --to must differ")
     if from_hopf and cli_vehicle.is_default(vehicle):
         raise RailhuntInputError("--from-hopf needs --vehicle (the Y25's stationary run sticks in its dry friction: "
@@ -859,15 +866,29 @@ def continue_command(
                    TimeElapsedColumn(), console=console, transient=True, disable=not console.is_terminal)
     task = bar.add_task("settling", total=max_points)
 
+    label = "V" if parameter is None else parameter
+    unit = "m/s" if parameter is None else ""
+
     def progress(d):
-        bar.update(task, completed=d["points"], description=(f"V {d['parameter']:.3f} m/s  step {d['step']:.3g}  "
+        bar.update(task, completed=d["points"], description=(f"{label} {d['parameter']:.6g} {unit}  step {d['step']:.3g}  "
                                                              f"residual {d['residual']:.2g}"))
 
     with bar:
-        if cli_vehicle.is_default(vehicle):
+        if cli_vehicle.is_default(vehicle) and parameter is not None:
+            from railhunt.studies.wagon_continuation import wagon_parameter_branch
+            br = wagon_parameter_branch(p, parameter=parameter, to_value=to, speed=from_speed, method=method, dt=dt,
+                                        ds_max=ds_max, tol=tol, settle=settle, max_points=max_points,
+                                        checkpoint=out / "checkpoint.npz", progress=progress, enter_speed=enter_at)
+        elif cli_vehicle.is_default(vehicle):
             br = wagon_branch(p, from_speed=from_speed, to_speed=to, method=method, dt=dt, ds_max=ds_max, tol=tol,
                               settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
                               progress=progress, enter_speed=enter_at)
+        elif parameter is not None:
+            from railhunt.studies.vehicle_continuation import vehicle_parameter_branch
+            br = vehicle_parameter_branch(model, parameter=parameter, to_value=to, speed=from_speed, dt=dt,
+                                          ds_max=ds_max, tol=1e-5 if tol is None else tol, settle=settle,
+                                          max_points=max_points, checkpoint=out / "checkpoint.npz",
+                                          progress=progress)
         elif from_hopf:
             from railhunt.studies.vehicle_continuation import vehicle_hopf_branch
             br = vehicle_hopf_branch(model, to_speed=to, dt=dt, ds_max=ds_max, tol=1e-5 if tol is None else tol,
@@ -888,11 +909,13 @@ def continue_command(
             _save_fig(br.plot(), out / "bifurcation.png")
             files.append(out / "bifurcation.png")
     typer.echo(f"railhunt continue: {br.message}")
+    unit = br.parameter_unit
     for s in br.special:
-        typer.echo(f"  {s.kind:16s} {s.parameter:8.3f} m/s  {s.message}")
+        typer.echo(f"  {s.kind:16s} {s.parameter:10.6g} {unit}  {s.message}")
     if br.points:
         v = br.parameter
-        typer.echo(f"  {len(br.points)} orbits from {v.min():.3f} to {v.max():.3f} m/s in {br.wall_s:.1f} s "
+        where = "" if parameter is None else f" of {parameter} at {from_speed:g} m/s"
+        typer.echo(f"  {len(br.points)} orbits from {v.min():.6g} to {v.max():.6g} {unit}{where} in {br.wall_s:.1f} s "
                    f"({br.n_runs} runs of one period)")
         typer.echo("  wrote " + ", ".join(str(f) for f in files))
     if br.status != "ok":

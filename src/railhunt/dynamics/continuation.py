@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -206,7 +207,7 @@ class Branch:
         from railhunt.fileio import write_text_atomic
 
         pn, pu = self.parameter_name, self.parameter_unit
-        head = [f"{pn}_{pu.replace('/', '_')}", "period_s", "stable", "n_unstable", "max_abs_multiplier",
+        head = [f"{pn}_{_unit_tag(pu)}", "period_s", "stable", "n_unstable", "max_abs_multiplier",
                 "leading_multiplier_real", "leading_multiplier_imag"]
         head += [f"amplitude_{o}_{u}" for o, u in zip(self.observables, self.observable_units)]
         head += ["residual", "iterations"]
@@ -224,7 +225,7 @@ class Branch:
     def special_to_csv(self, path) -> Path:
         from railhunt.fileio import write_text_atomic
 
-        lines = [f"kind,{self.parameter_name}_{self.parameter_unit.replace('/', '_')},period_s,located,residual,"
+        lines = [f"kind,{self.parameter_name}_{_unit_tag(self.parameter_unit)},period_s,located,residual,"
                  "multiplier_real,multiplier_imag,between_points,message"]
         for s in self.special:
             mu = complex(s.multiplier)
@@ -305,6 +306,11 @@ class Branch:
                 return br
         except (OSError, KeyError, ValueError):
             return None
+
+
+def _unit_tag(unit: str) -> str:
+    """A unit as part of a CSV column name: "m/s" → "m_s", "N s/m" → "N_s_m"."""
+    return re.sub(r"[^0-9A-Za-z]+", "_", unit).strip("_") or "1"
 
 
 def _special_json(s: SpecialPoint) -> dict:

@@ -109,7 +109,7 @@ def rate_scales(model: VehicleModel, scale, period: float) -> np.ndarray:
 
 def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, scale, dt: float,
                      stability_tol: float = 0.01, fd: str = "central", workers: int = 1,
-                     symmetry=None) -> ShootingProblem:
+                     symmetry=None, parameter=None) -> ShootingProblem:
     """The shooting problem of a vehicle's hunting cycles, parameter the speed V [m/s].
 
     ``stability_tol``: multipliers within this of the unit circle count as neutral. Measured on the
@@ -119,6 +119,9 @@ def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, 
 
     ``symmetry``: R from :func:`mirror_symmetry` to seek the symmetric orbits x(t + T/2) = R x(t)
     by the half-period map (:class:`~railhunt.dynamics.periodic.ShootingProblem`); None: the full period.
+
+    ``parameter``: continue in this parameter of the description at its fixed speed
+    (:func:`railhunt.studies.model_parameter.vehicle_parameter`) instead of the speed.
     """
     n = model.n_state
     table = model.state_table()
@@ -130,12 +133,15 @@ def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, 
     def args_of(v):
         return model.args([0.0], [float(v)])
 
+    p_scale, p_name, p_unit = SPEED_SCALE, "speed", "m/s"
+    if parameter is not None:
+        args_of, p_scale, p_name, p_unit = parameter.args, parameter.scale, parameter.key, parameter.unit
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=K.vehicle_friction_hook if split else None,
                            start=split_start if split else K.vehicle_rate_start, check=K.vehicle_check,
-                           fixed=fixed, scale=scale, parameter_scale=SPEED_SCALE, fd=fd, state_names=names,
-                           state_units=[r[1] for r in table], workers=workers, parameter_name="speed",
-                           parameter_unit="m/s", observables=observables(model), stability_tol=stability_tol,
+                           fixed=fixed, scale=scale, parameter_scale=p_scale, fd=fd, state_names=names,
+                           state_units=[r[1] for r in table], workers=workers, parameter_name=p_name,
+                           parameter_unit=p_unit, observables=observables(model), stability_tol=stability_tol,
                            symmetry=symmetry, arclength_scale=rate_scales(model, scale, period),
                            stop_reasons=H.stop_reasons(model))
 
@@ -163,14 +169,50 @@ def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, s
     for name, v in (("from_speed", from_speed), ("to_speed", to_speed)):
         if not (np.isfinite(v) and v > 0):
             raise RailhuntInputError(f"{name} must be a positive speed [m/s], got {v!r}")
-    r = H.run(model, from_speed, settle, dt=dt)
+    lo = p_min if p_min is not None else min(from_speed, to_speed)
+    hi = p_max if p_max is not None else max(from_speed, to_speed)
+    return _follow(model, speed=from_speed, axis=None, p0=from_speed, p1=to_speed, p_min=lo, p_max=hi,
+                   settle=settle, dt=dt, ds=ds, ds_max=ds_max, ds_min=ds_min, max_points=max_points, tol=tol,
+                   checkpoint=checkpoint, progress=progress, workers=workers, symmetric=symmetric,
+                   locate_floquet=locate_floquet)
+
+
+def vehicle_parameter_branch(model: VehicleModel, *, parameter: str, to_value: float, speed: float,
+                             settle: float = 10.0, dt: float | None = None, ds: float = 10.0, ds_max: float = 40.0,
+                             ds_min: float = DS_MIN, max_points: int = 80, tol: float = 1e-6, checkpoint=None,
+                             progress=None, workers: int = 1, symmetric: bool | None = None,
+                             locate_floquet: bool = False) -> Branch:
+    """The branch of hunting cycles at a fixed ``speed`` in one parameter of the description.
+
+    As :func:`vehicle_branch`, with the parameter (a name of the description's ``[parameters]``,
+    e.g. ``k1`` or ``friction_coefficient``) in place of the speed: the vehicle settles on its large
+    cycle at ``speed`` with the parameter at its value in ``model``, and the branch is followed
+    from there towards ``to_value`` [the parameter's unit]; it stops when the parameter leaves the
+    range between the two values.
+    """
+    from railhunt.studies.model_parameter import vehicle_parameter
+
+    if not (np.isfinite(speed) and speed > 0):
+        raise RailhuntInputError(f"speed must be a positive speed [m/s], got {speed!r}")
+    axis = vehicle_parameter(model, parameter, to_value, speed)
+    return _follow(model, speed=speed, axis=axis, p0=axis.value, p1=float(to_value),
+                   p_min=min(axis.value, to_value), p_max=max(axis.value, to_value), settle=settle, dt=dt, ds=ds,
+                   ds_max=ds_max, ds_min=ds_min, max_points=max_points, tol=tol, checkpoint=checkpoint,
+                   progress=progress, workers=workers, symmetric=symmetric, locate_floquet=locate_floquet)
+
+
+def _follow(model, *, speed, axis, p0, p1, p_min, p_max, settle, dt, ds, ds_max, ds_min, max_points, tol,
+            checkpoint, progress, workers, symmetric, locate_floquet) -> Branch:
+    """:func:`vehicle_branch` (``axis`` None: in the speed) or :func:`vehicle_parameter_branch`."""
+    name, unit = ("speed", "m/s") if axis is None else (axis.key, axis.unit)
+    r = H.run(model, speed, settle, dt=dt)
     if r.status != "ok":
-        raise RailhuntInputError(f"cannot start the branch at {from_speed:g} m/s: {r.message}")
+        raise RailhuntInputError(f"cannot start the branch at {speed:g} m/s: {r.message}")
     names = H.leading_bodies(model)
     amps = [r.amplitude(n) for n in names]
     top = names[int(np.argmax(amps))]
     if max(amps) < H.HUNTING_THRESHOLD:
-        raise RailhuntInputError(f"no hunting cycle at {from_speed:g} m/s to start from (the vehicle settles)")
+        raise RailhuntInputError(f"no hunting cycle at {speed:g} m/s to start from (the vehicle settles)")
     section_state = f"{top}_rate"
     last = r.t >= r.t[-1] - 0.5 * settle
     sec = coordinate_section(model.n_state, model.index(section_state), 0.0)
@@ -182,12 +224,13 @@ def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, s
         raise RailhuntInputError(f"{model.name} is not its own mirror image: no symmetric orbits to follow")
     # the orbit of the full period first: the guess interpolated between output samples misplaces
     # the wheelsets' contact ringing, from which Newton on the half-period map may stall
-    sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt, workers=workers)
-    orbit = find_periodic_orbit(sh, x0, period, float(from_speed), tol=tol, max_iter=25)
+    sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt, workers=workers,
+                          parameter=axis)
+    orbit = find_periodic_orbit(sh, x0, period, float(p0), tol=tol, max_iter=25)
     if orbit.status == "ok" and mirror is not None:
         sym = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt,
-                               workers=workers, symmetry=mirror)
-        orbit_s = find_periodic_orbit(sym, orbit.state, orbit.period, float(from_speed), tol=tol, max_iter=25)
+                               workers=workers, symmetry=mirror, parameter=axis)
+        orbit_s = find_periodic_orbit(sym, orbit.state, orbit.period, float(p0), tol=tol, max_iter=25)
         # the same cycle: the bodies' lateral positions agree (the contact states ring at their
         # own frequency and differ between the two maps by ~2 % of their small half amplitude;
         # measured at 83.6 m/s: 15 µm in wheelset 1, 2e-3 of its motion)
@@ -197,21 +240,21 @@ def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, s
         if same:                # the settled cycle is the symmetric one
             sh, orbit = sym, orbit_s
         elif symmetric:
-            raise RailhuntInputError(f"the cycle at {from_speed:g} m/s is not symmetric: {orbit_s.message}")
+            raise RailhuntInputError(f"the cycle at {speed:g} m/s is not symmetric: {orbit_s.message}")
         else:
             mirror = None       # an asymmetric cycle (e.g. one bogie hunting alone): the full period
     if orbit.status != "ok":
-        return Branch(status="failed", message=f"failed: the start orbit at {from_speed:g} m/s did not converge: "
-                                               f"{orbit.message}", parameter_name="speed", parameter_unit="m/s")
-    signature = json.dumps({"vehicle": model.description.source, "from": from_speed, "to": to_speed, "tol": tol,
-                            "dt": r.dt, "symmetric": mirror is not None}, sort_keys=True)
-    lo = p_min if p_min is not None else min(from_speed, to_speed)
-    hi = p_max if p_max is not None else max(from_speed, to_speed)
+        return Branch(status="failed", message=f"failed: the start orbit at {speed:g} m/s did not converge: "
+                                               f"{orbit.message}", parameter_name=name, parameter_unit=unit)
+    where = {} if axis is None else {"parameter": axis.key, "speed": speed}
+    signature = json.dumps({"vehicle": model.description.source, "parameters": model.description.parameters,
+                            "from": p0, "to": p1, "tol": tol, "dt": r.dt, "symmetric": mirror is not None, **where},
+                           sort_keys=True, default=str)
     br = continue_periodic_orbits(sh, orbit, checkpoint=checkpoint, signature=signature,
                                   extra={"section": section_state, "dt": r.dt, "period0": period,
-                                         "symmetric": mirror is not None},
-                                  direction=1 if to_speed > from_speed else -1, ds=ds, ds_max=ds_max, ds_min=ds_min,
-                                  p_min=lo, p_max=hi, max_points=max_points, tol=tol, progress=progress,
+                                         "symmetric": mirror is not None, **where},
+                                  direction=1 if p1 > p0 else -1, ds=ds, ds_max=ds_max, ds_min=ds_min,
+                                  p_min=p_min, p_max=p_max, max_points=max_points, tol=tol, progress=progress,
                                   locate_floquet=locate_floquet)
     n = br.drop_isolated_crossings()       # as the wagon's branch: a crossing undone at the next point is noise
     if n:

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -49,7 +49,7 @@ from railhunt.vehicle.parameters import WagonParameters, load_parameters, to_dic
 from railhunt.vehicle.wagon import WagonModel
 
 __all__ = ["CONTINUATION_CONTACT", "continuation_wagon", "wagon_start", "body_observables", "wagon_shooting", "wagon_start_orbit",
-           "wagon_branch", "WAGON_SECTION_STATE"]
+           "wagon_branch", "wagon_parameter_branch", "WAGON_SECTION_STATE"]
 
 #: The phase condition: this state through zero, upwards — bogie 1 crossing the track centre.
 #: Not its lateral velocity through zero (the extreme of the motion): there the leading wheels are
@@ -158,7 +158,8 @@ def residual_scales(scale, jitter, tol: float) -> np.ndarray:
 
 def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str | None = None,
                    dt: float | None = None, fd: str = "forward", stability_tol: float = 0.02,
-                   speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None) -> ShootingProblem:
+                   speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None,
+                   parameter=None) -> ShootingProblem:
     """The shooting problem of the wagon's hunting cycles, parameter the speed V [m/s].
 
     Parameters
@@ -184,6 +185,9 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
         Speed unit of the arclength [m/s] (:data:`SPEED_SCALE`).
     workers : int
         Threads for the columns of the linearisation.
+    parameter : ModelParameter, optional
+        Continue in this parameter of the wagon at its fixed speed
+        (:func:`railhunt.studies.model_parameter.wagon_parameter`) instead of the speed.
     """
     method, dt = flow_defaults(model, method, dt)
     table = _state_table(model)
@@ -200,11 +204,14 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     def args_of(v):
         return model.args([0.0], [float(v)])
 
+    p_scale, p_name, p_unit = speed_scale, "speed", "m/s"
+    if parameter is not None:
+        args_of, p_scale, p_name, p_unit = parameter.args, parameter.scale, parameter.key, parameter.unit
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=hook, start=start, check=K.vehicle_check, fixed=[L.ws(i, 2) for i in range(4)],
-                           scale=scale, parameter_scale=speed_scale, fd=fd, state_names=names, state_units=units,
+                           scale=scale, parameter_scale=p_scale, fd=fd, state_names=names, state_units=units,
                            workers=workers,
-                           parameter_name="speed", parameter_unit="m/s", observables=body_observables(model),
+                           parameter_name=p_name, parameter_unit=p_unit, observables=body_observables(model),
                            stability_tol=stability_tol, residual_scale=residual_scale,
                            stop_reasons=stop_reasons(model))
 
@@ -343,45 +350,98 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
             raise RailhuntInputError(f"{name} must be a positive speed [m/s], got {v!r}")
     if from_speed == to_speed:
         raise RailhuntInputError("from_speed and to_speed must differ")
+    return _follow(params, model, speed=from_speed, axis=None, p0=from_speed, p1=to_speed, method=method, dt=dt,
+                   ds=ds, ds_max=ds_max, ds_min=ds_min, max_points=max_points, tol=tol, settle=settle,
+                   checkpoint=checkpoint, progress=progress, fd=fd, locate=locate, predictor=predictor,
+                   max_turn_deg=max_turn_deg, stability_tol=stability_tol, broyden_iter=broyden_iter,
+                   workers=workers, x0=x0, enter_speed=enter_speed)
+
+
+def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: str, to_value: float,
+                           speed: float, model: WagonModel | None = None, **kwargs) -> Branch:
+    """The branch of hunting cycles at a fixed ``speed`` in one parameter of the parameter file.
+
+    The same continuation as :func:`wagon_branch` (and the same keyword arguments: ``method``,
+    ``dt``, ``ds``, ``ds_max``, ``ds_min``, ``max_points``, ``tol``, ``settle``, ``checkpoint``,
+    ``progress``, ``x0``, ``enter_speed``, …), with the parameter in place of the speed: the wagon
+    settles on its large cycle at ``speed`` with the parameter at its value in ``params``, and the
+    branch is followed from there towards ``to_value``; its folds are where the cycle is born or
+    dies as the parameter changes. The arclength measures the parameter in
+    :data:`~railhunt.studies.model_parameter.PARAMETER_SCALE_FRACTION` of its start value.
+
+    Parameters
+    ----------
+    parameter : str
+        A dotted key of the parameter file that is a number and leaves the contact table as it
+        is, e.g. ``primary.impact_stiffness`` (K_clear, seed §4.4) or ``pivot.friction_coefficient``.
+    to_value : float
+        The value towards which the branch is followed first [the key's unit].
+    speed : float
+        The fixed speed [m/s].
+    """
+    from railhunt.studies.model_parameter import wagon_parameter
+
+    if not (np.isfinite(speed) and speed > 0):
+        raise RailhuntInputError(f"speed must be a positive speed [m/s], got {speed!r}")
+    params = params if params is not None else (model.params if model is not None else load_parameters())
+    model = model or WagonModel(params)
+    axis = wagon_parameter(model, parameter, to_value, speed)
+    return _follow(params, model, speed=speed, axis=axis, p0=axis.value, p1=float(to_value), **kwargs)
+
+
+def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0, ds_max=20.0, ds_min=0.05,
+            max_points=60, tol=None, settle=20.0, checkpoint=None, progress=None, fd="forward", locate=True,
+            predictor="secant", max_turn_deg=60.0, stability_tol=0.02, broyden_iter=-1, workers=1, x0=None,
+            enter_speed=None) -> Branch:
+    """:func:`wagon_branch` in the speed (``axis`` None) or :func:`wagon_parameter_branch` in the
+    :class:`~railhunt.studies.model_parameter.ModelParameter` ``axis``, from p0 towards p1."""
     if enter_speed is not None and not (np.isfinite(enter_speed) and enter_speed > 0):
         raise RailhuntInputError(f"enter_speed must be a positive speed [m/s], got {enter_speed!r}")
     params = params if params is not None else (model.params if model is not None else load_parameters())
     model = model or WagonModel(params)
     method, dt = flow_defaults(model, method, dt)
     tol = float(tol if tol is not None else TOL_DEFAULTS[default_tolerance_key(model)])
-    signature = json.dumps({"params": to_dict(params), "from": from_speed, "to": to_speed, "method": method,
+    where = {} if axis is None else {"parameter": axis.key, "speed": speed}
+    signature = json.dumps({"params": to_dict(params), "from": p0, "to": p1, "method": method,
                             "dt": dt, "tol": tol, "fd": fd, "settle": settle,
                             "x0": None if x0 is None else np.asarray(x0, float).tolist(),
-                            "enter_speed": enter_speed}, sort_keys=True)
+                            "enter_speed": enter_speed, **where}, sort_keys=True)
     restored = Branch.load_checkpoint(checkpoint, signature) if checkpoint else None
+    name, unit = ("speed", "m/s") if axis is None else (axis.key, axis.unit)
     if restored is not None and restored.points and "scale" in restored.extra:
         # resume: the problem is rebuilt from what the checkpoint kept, without settling again
         sh = wagon_shooting(model, period=restored.extra["period0"], scale=np.array(restored.extra["scale"]),
                             method=method, dt=dt, fd=fd, stability_tol=stability_tol, workers=workers,
-                            residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])))
+                            residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])),
+                            parameter=axis)
         orbit, extra = None, restored.extra
     else:
         restored = None
         if enter_speed is not None and x0 is None:
             x0 = _settle(model, enter_speed, settle, method, dt, what="enter the large cycle").states[-1]
-        start = wagon_start_orbit(model, from_speed, settle=settle, method=method, dt=dt, fd=fd, tol=tol,
+        start = wagon_start_orbit(model, speed, settle=settle, method=method, dt=dt, fd=fd, tol=tol,
                                   max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0)
         if start.orbit.status != "ok":
-            return Branch(status="failed", message=f"failed: the start orbit at {from_speed:g} m/s did not converge "
+            return Branch(status="failed", message=f"failed: the start orbit at {speed:g} m/s did not converge "
                                                    f"(guess residual {start.guess_residual:.3g}): {start.orbit.message}",
-                          parameter_name="speed", parameter_unit="m/s")
+                          parameter_name=name, parameter_unit=unit)
         sh, orbit = start.shooting, start.orbit
+        if axis is not None:        # the same map, its parameter the axis instead of the speed
+            sh = wagon_shooting(model, period=start.period_guess, scale=sh.scale, method=method, dt=dt, fd=fd,
+                                stability_tol=stability_tol, workers=workers, residual_scale=sh.residual_scale,
+                                parameter=axis)
+            orbit = replace(orbit, parameter=axis.value)
         extra = {"scale": sh.scale.tolist(), "residual_scale": sh.residual_scale.tolist(),
                  "period0": start.period_guess, "settle": start.settle_message,
-                 "guess_residual": start.guess_residual, "n_steps": sh.n_steps}
+                 "guess_residual": start.guess_residual, "n_steps": sh.n_steps, **where}
     br = continue_periodic_orbits(sh, orbit, checkpoint=checkpoint, signature=signature, restored=restored,
-                                    extra=extra, direction=1 if to_speed > from_speed else -1, ds=ds, ds_max=ds_max,
-                                    ds_min=ds_min, p_min=min(from_speed, to_speed), p_max=max(from_speed, to_speed),
-                                    max_points=max_points, tol=tol, progress=progress, locate=locate,
-                                    measure_every=4, predictor=predictor, max_turn_deg=max_turn_deg,
-                                    broyden_iter=broyden_iter, max_corrector=60 if broyden_iter < 0 else 12,
-                                    fast_iter=20 if broyden_iter < 0 else 6, slow_iter=40 if broyden_iter < 0 else 10,
-                                    locate_floquet=False)
+                                  extra=extra, direction=1 if p1 > p0 else -1, ds=ds, ds_max=ds_max,
+                                  ds_min=ds_min, p_min=min(p0, p1), p_max=max(p0, p1),
+                                  max_points=max_points, tol=tol, progress=progress, locate=locate,
+                                  measure_every=4, predictor=predictor, max_turn_deg=max_turn_deg,
+                                  broyden_iter=broyden_iter, max_corrector=60 if broyden_iter < 0 else 12,
+                                  fast_iter=20 if broyden_iter < 0 else 6, slow_iter=40 if broyden_iter < 0 else 10,
+                                  locate_floquet=False)
     if br.status != "ok" and default_tolerance_key(model) == "kelvin_voigt":
         br.message += ("; with the Kelvin–Voigt contact the force jump at wheel landing leaves the shooting map "
                        "non-differentiable: set contact.normal_damping_law = \"hunt_crossley\" (docs/continuation.md)")
