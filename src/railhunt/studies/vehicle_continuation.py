@@ -1,5 +1,6 @@
 """The branch of hunting cycles of any assembled vehicle by shooting and pseudo-arclength
-continuation in the speed (issue 10), on :class:`~railhunt.vehicle.model.VehicleModel` by the names
+continuation in the speed (issue 10), or at a fixed speed in one parameter of its description
+(:func:`vehicle_parameter_branch`), on :class:`~railhunt.vehicle.model.VehicleModel` by the names
 of its states. The Y25 wagon's own study, with its dry friction, is
 :mod:`railhunt.studies.wagon_continuation`.
 """

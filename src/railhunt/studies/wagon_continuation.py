@@ -27,6 +27,8 @@ large cycle at a higher speed (``enter_speed``).
 :func:`wagon_branch` settles the wagon on its large cycle at the start speed (a simulation),
 converges the orbit by Newton's method and follows it in the speed; the folds of the branch are the
 saddle nodes of the ramp/bisection analysis (:func:`railhunt.studies.hunting.nonlinear_critical_speed`).
+:func:`wagon_parameter_branch` follows the same cycles in one parameter of the parameter file at a
+fixed speed (:mod:`railhunt.studies.model_parameter`).
 """
 from __future__ import annotations
 
