@@ -103,18 +103,21 @@ def test_vehicle_parameter_errors(car):
         ModelParameter("d6", "N s/m", 1.0, 2.0, -5.0, lambda q: car)
 
 
-def test_cooperrider_branch_in_the_yaw_damper(car):
+@pytest.mark.parametrize("log", [False, True])
+def test_cooperrider_branch_in_the_yaw_damper(car, log):
     # At 90 m/s, from the car's yaw dampers (d6 = 1.667e5 N s/m) up: the same cycle with more
     # damping. The orbit at the last value is a periodic orbit of the car assembled anew with that
     # value (its shooting map, same section, step and number of steps), and not of the car at the
-    # start value.
+    # start value. ``log``: the same in log10(d6).
     from railhunt.studies.vehicle_continuation import mirror_symmetry, vehicle_parameter_branch, vehicle_shooting
 
-    br = vehicle_parameter_branch(car, parameter="d6", to_value=2.5e5, speed=90.0, max_points=8, tol=1e-6)
+    br = vehicle_parameter_branch(car, parameter="d6", to_value=2.5e5, speed=90.0, max_points=8, tol=1e-6, log=log)
     assert br.status == "ok", br.message
-    assert br.parameter_name == "d6" and br.parameter_unit == "N s/m"
-    assert br.parameter[0] == pytest.approx(1.66669e5)
-    assert br.parameter[-1] > 1.9e5 and np.all(np.diff(br.parameter) > 0)
+    value = (lambda p: 10.0 ** p) if log else (lambda p: p)
+    assert br.parameter_name == ("log10(d6)" if log else "d6")
+    assert br.parameter_unit == ("log10(N s/m)" if log else "N s/m")
+    assert value(br.parameter[0]) == pytest.approx(1.66669e5)
+    assert value(br.parameter[-1]) > 1.9e5 and np.all(np.diff(br.parameter) > 0)
     last = br.points[-1]
 
     def closure(model):
@@ -124,13 +127,13 @@ def test_cooperrider_branch_in_the_yaw_damper(car):
         sh.base = br.base.copy()
         return float(np.max(np.abs(sh.residual(last.u, 90.0)[:-1])))
 
-    other = VehicleModel("cooperrider", parameters={"d6": float(last.parameter)})
+    other = VehicleModel("cooperrider", parameters={"d6": float(value(last.parameter))})
     assert closure(other) < 1e-8                  # tol 1e-6 of state scales of 1e-4 and more
     assert closure(car) > 1e-6
     # the damper's effect is resolved: period and amplitudes move along the branch
     assert abs(br.points[0].data["period"] - last.data["period"]) > 1e-4
     ds = br.to_xarray()
-    assert ds["d6"].attrs["units"] == "N s/m"
+    assert ds[br.parameter_name].attrs["units"] == br.parameter_unit
 
 
 def test_continue_command_in_a_parameter(tmp_path):
@@ -153,6 +156,8 @@ def test_continue_command_in_a_parameter(tmp_path):
     (["--parameter", "contact.wheel", "--to", "1"], ["not a number"]),
     (["--vehicle", "cooperrider", "--from-hopf", "--parameter", "d6", "--to", "1e5"], ["--parameter", "Hopf"]),
     (["--parameter", "primary.impact_stiffness", "--to", "nan"], ["--to", "finite value of primary.impact_stiffness"]),
+    (["--log", "--from-speed", "30", "--to", "20"], ["--log", "--parameter"]),
+    (["--vehicle", "cooperrider", "--parameter", "d6", "--to", "-1", "--log"], ["positive values of d6"]),
 ])
 def test_continue_in_a_parameter_bad_options(tmp_path, args, words):
     assert_one_line_error(run("continue", *args, "--out", tmp_path / "x"), *words)

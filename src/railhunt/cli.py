@@ -804,6 +804,7 @@ def continue_command(
     from_speed: float = typer.Option(30.0, "--from-speed", help="Start speed [m/s]: the wagon settles on its large cycle there."),
     to: float = typer.Option(10.0, "--to", help="Speed towards which the branch is followed first [m/s]; with --parameter, the value of the parameter [its unit]."),
     parameter: Optional[str] = typer.Option(None, "--parameter", help="Continue in this parameter at the fixed speed --from-speed instead of the speed: a key of the parameter file (e.g. primary.impact_stiffness) or, with --vehicle, a name of the description's [parameters]; from its value (file, --set) towards --to."),
+    log: bool = typer.Option(False, "--log", help="With --parameter: follow log10 of the parameter, for one spanning decades (e.g. primary.impact_stiffness from 1e7 to 1e9); --to stays in the parameter's unit."),
     params: Optional[Path] = typer.Option(None, "--params", help=_PARAMS_HELP),
     settings: Optional[list[str]] = typer.Option(None, "--set", help=_SET_HELP),
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
@@ -833,6 +834,8 @@ def continue_command(
     for name, v in speeds:
         if not (np.isfinite(v) and v > 0):
             raise RailhuntInputError(f"{name} must be a positive speed [m/s], got {v:g}")
+    if log and parameter is None:
+        raise RailhuntInputError("--log needs --parameter (the speed is followed as it is)")
     if parameter is not None and from_hopf:
         raise RailhuntInputError("--parameter starts from a settled cycle at --from-speed, not from a Hopf point")
     if from_speed == to and not from_hopf and parameter is None:
@@ -866,7 +869,7 @@ def continue_command(
                    TimeElapsedColumn(), console=console, transient=True, disable=not console.is_terminal)
     task = bar.add_task("settling", total=max_points)
 
-    label = "V" if parameter is None else parameter
+    label = "V" if parameter is None else (f"log10({parameter})" if log else parameter)
     unit = "m/s" if parameter is None else ""
 
     def progress(d):
@@ -876,7 +879,7 @@ def continue_command(
     with bar:
         if cli_vehicle.is_default(vehicle) and parameter is not None:
             from railhunt.studies.wagon_continuation import wagon_parameter_branch
-            br = wagon_parameter_branch(p, parameter=parameter, to_value=to, speed=from_speed, method=method, dt=dt,
+            br = wagon_parameter_branch(p, parameter=parameter, to_value=to, speed=from_speed, log=log, method=method, dt=dt,
                                         ds_max=ds_max, tol=tol, settle=settle, max_points=max_points,
                                         checkpoint=out / "checkpoint.npz", progress=progress, enter_speed=enter_at)
         elif cli_vehicle.is_default(vehicle):
@@ -885,7 +888,7 @@ def continue_command(
                               progress=progress, enter_speed=enter_at)
         elif parameter is not None:
             from railhunt.studies.vehicle_continuation import vehicle_parameter_branch
-            br = vehicle_parameter_branch(model, parameter=parameter, to_value=to, speed=from_speed, dt=dt,
+            br = vehicle_parameter_branch(model, parameter=parameter, to_value=to, speed=from_speed, log=log, dt=dt,
                                           ds_max=ds_max, tol=1e-5 if tol is None else tol, settle=settle,
                                           max_points=max_points, checkpoint=out / "checkpoint.npz",
                                           progress=progress)

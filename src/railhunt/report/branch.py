@@ -23,6 +23,14 @@ _KIND_NOTE = {
 }
 
 
+def _map_step(br) -> str:
+    """", RK4 at … ms" when the branch kept its map step: on a flange stretch the folds move with it
+    (docs/continuation.md: the Cooperrider car's both-bogie fold 76.86, 76.05 and 72.89 m/s at 1.25,
+    0.625 and 0.3125 ms)."""
+    dt = (br.extra or {}).get("dt")
+    return f", RK4 at {1e3 * float(dt):.4g} ms" if dt else ""
+
+
 def branch_section(br, *, start: str, reference=None, note: str = "") -> dict:
     """Paragraphs, tables and numbers of a :class:`~railhunt.dynamics.continuation.Branch`.
 
@@ -59,7 +67,7 @@ def branch_section(br, *, start: str, reference=None, note: str = "") -> dict:
     text = [f"Periodic orbits by shooting from {start}, followed in the speed by pseudo-arclength continuation "
             f"(docs/continuation.md){' as symmetric orbits x(t + T/2) = R x(t) (the half-period map)' if symmetric else ''}: "
             f"{len(pts)} orbits from {np.min(v):.2f} to {np.max(v):.2f} m/s in {br.wall_s:.0f} s "
-            f"({br.n_runs} runs of the map). "
+            f"({br.n_runs} runs of the map{_map_step(br)}). "
             + (f"{plain(br.message)}." if br.status == "ok" else f"It stopped: {plain(br.message)}.")]
     if note:
         text.append(note)

@@ -53,6 +53,20 @@ class ModelParameter:
         The fixed speed [m/s].
     build : callable
         ``build(q) -> VehicleModel``: the vehicle assembled with the parameter at q.
+    log : bool
+        Continue in log10 of the parameter (for one spanning decades, e.g. K_clear from 1e7 to
+        1e9 N/m, seed §4.4): the continuation coordinate is then p = log10(q), named
+        ``log10(key)``; ``value`` and ``to_value`` stay in the parameter's unit.
+
+    Attributes
+    ----------
+    name, name_unit : str
+        The continuation coordinate's name and unit (``key`` and ``unit``, or their log10).
+    start, target : float
+        ``value`` and ``to_value`` in the continuation coordinate.
+    scale : float
+        The coordinate's unit in the arclength: :data:`PARAMETER_SCALE_FRACTION` of the start
+        value, or the same relative change in log10.
 
     Raises
     ------
@@ -62,7 +76,7 @@ class ModelParameter:
     """
 
     def __init__(self, key: str, unit: str, value: float, to_value: float, speed: float,
-                 build: Callable[[float], object]):
+                 build: Callable[[float], object], log: bool = False):
         value, to_value, speed = float(value), float(to_value), float(speed)
         for name, v in (("start value", value), ("target value", to_value)):
             if not math.isfinite(v):
@@ -71,9 +85,19 @@ class ModelParameter:
             raise RailhuntInputError(f"the target value of {key} equals its start value {value:g}: nothing to follow")
         if not (math.isfinite(speed) and speed > 0):
             raise RailhuntInputError(f"the speed must be a positive number [m/s], got {speed!r}")
+        if log and not (value > 0 and to_value > 0):
+            raise RailhuntInputError(f"a logarithmic continuation needs positive values of {key}, "
+                                     f"got {value:g} → {to_value:g}")
         self.key, self.unit, self.value, self.to_value, self.speed = key, unit, value, to_value, speed
-        self.build = build
-        self.scale = PARAMETER_SCALE_FRACTION * (abs(value) if value != 0.0 else abs(to_value - value))
+        self.build, self.log = build, bool(log)
+        if self.log:
+            self.name = f"log10({key})"
+            self.name_unit = "log10" if unit in ("", "-") else f"log10({unit})"
+            self.start, self.target = math.log10(value), math.log10(to_value)
+            self.scale = PARAMETER_SCALE_FRACTION / math.log(10.0)
+        else:
+            self.name, self.name_unit, self.start, self.target = key, unit, value, to_value
+            self.scale = PARAMETER_SCALE_FRACTION * (abs(value) if value != 0.0 else abs(to_value - value))
         self.model = build(value)
         a0 = self._model_args(self.model)
         a1 = self._model_args(build(to_value))
@@ -98,9 +122,10 @@ class ModelParameter:
                 raise RailhuntInputError(f"{self.key} changes the structure of the assembled model (its states, "
                                          "elements or switches), not only values; it cannot be a continuation parameter")
 
-    def args(self, q: float) -> tuple:
-        """The kernel's ``args`` with the parameter at ``q`` [unit], at the fixed speed."""
-        q = float(q)
+    def args(self, p: float) -> tuple:
+        """The kernel's ``args`` at the continuation coordinate ``p`` (the parameter [unit], or its
+        log10), at the fixed speed."""
+        q = 10.0 ** float(p) if self.log else float(p)
         if not self.affine:
             return self._model_args(self._model_at(q))
         t = (q - self.value) / (self.to_value - self.value)
@@ -117,7 +142,8 @@ class ModelParameter:
 
     def describe(self) -> str:
         how = "interpolated between assemblies" if self.affine else "assembled for every value"
-        return f"{self.key} [{self.unit}] at {self.speed:g} m/s, {self.value:g} → {self.to_value:g} ({how})"
+        return (f"{self.name} [{self.name_unit}] at {self.speed:g} m/s, {self.value:g} → {self.to_value:g} "
+                f"{self.unit} ({how})")
 
 
 def _is_data(i: int) -> bool:
@@ -154,9 +180,10 @@ def _difference(a0, a1):
     return np.where(same, 0.0, a1 - np.where(same, 0.0, a0))
 
 
-def wagon_parameter(model, key: str, to_value: float, speed: float) -> ModelParameter:
+def wagon_parameter(model, key: str, to_value: float, speed: float, log: bool = False) -> ModelParameter:
     """A parameter of the Y25 parameter file (dotted key, e.g. ``primary.impact_stiffness``) of
-    ``model`` (a :class:`~railhunt.vehicle.wagon.WagonModel`) as a continuation parameter."""
+    ``model`` (a :class:`~railhunt.vehicle.wagon.WagonModel`) as a continuation parameter
+    (``log``: in log10, :class:`ModelParameter`)."""
     from railhunt.vehicle.parameters import describe
     from railhunt.vehicle.wagon import WagonModel
 
@@ -171,10 +198,10 @@ def wagon_parameter(model, key: str, to_value: float, speed: float) -> ModelPara
         return WagonModel(model.params.replace(_source=f"continuation in {key}", **{key: float(q)}),
                           formulation=model.formulation, normal_iterations=model.normal_iterations)
 
-    return ModelParameter(key, unit or "-", float(value), to_value, speed, build)
+    return ModelParameter(key, unit or "-", float(value), to_value, speed, build, log=log)
 
 
-def vehicle_parameter(model, key: str, to_value: float, speed: float) -> ModelParameter:
+def vehicle_parameter(model, key: str, to_value: float, speed: float, log: bool = False) -> ModelParameter:
     """A parameter of a vehicle description (a name of its ``[parameters]``, dotted for nested
     tables) of ``model`` (a :class:`~railhunt.vehicle.model.VehicleModel`) as a continuation
     parameter; the description is read again from its file with the value changed."""
@@ -201,7 +228,7 @@ def vehicle_parameter(model, key: str, to_value: float, speed: float) -> ModelPa
         return VehicleModel(load_description(desc.source, parameters=values), creep=model.creep,
                             friction=model.friction)
 
-    return ModelParameter(key, desc.units.get(key, "-"), float(node), to_value, speed, build)
+    return ModelParameter(key, desc.units.get(key, "-"), float(node), to_value, speed, build, log=log)
 
 
 def _nested_copy(d):

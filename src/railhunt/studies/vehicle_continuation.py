@@ -136,7 +136,7 @@ def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, 
 
     p_scale, p_name, p_unit = SPEED_SCALE, "speed", "m/s"
     if parameter is not None:
-        args_of, p_scale, p_name, p_unit = parameter.args, parameter.scale, parameter.key, parameter.unit
+        args_of, p_scale, p_name, p_unit = parameter.args, parameter.scale, parameter.name, parameter.name_unit
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=K.vehicle_friction_hook if split else None,
                            start=split_start if split else K.vehicle_rate_start, check=K.vehicle_check,
@@ -182,22 +182,22 @@ def vehicle_parameter_branch(model: VehicleModel, *, parameter: str, to_value: f
                              settle: float = 10.0, dt: float | None = None, ds: float = 10.0, ds_max: float = 40.0,
                              ds_min: float = DS_MIN, max_points: int = 80, tol: float = 1e-6, checkpoint=None,
                              progress=None, workers: int = 1, symmetric: bool | None = None,
-                             locate_floquet: bool = False) -> Branch:
+                             locate_floquet: bool = False, log: bool = False) -> Branch:
     """The branch of hunting cycles at a fixed ``speed`` in one parameter of the description.
 
     As :func:`vehicle_branch`, with the parameter (a name of the description's ``[parameters]``,
     e.g. ``k1`` or ``friction_coefficient``) in place of the speed: the vehicle settles on its large
     cycle at ``speed`` with the parameter at its value in ``model``, and the branch is followed
     from there towards ``to_value`` [the parameter's unit]; it stops when the parameter leaves the
-    range between the two values.
+    range between the two values. ``log``: follow log10 of the parameter (one spanning decades).
     """
     from railhunt.studies.model_parameter import vehicle_parameter
 
     if not (np.isfinite(speed) and speed > 0):
         raise RailhuntInputError(f"speed must be a positive speed [m/s], got {speed!r}")
-    axis = vehicle_parameter(model, parameter, to_value, speed)
-    return _follow(model, speed=speed, axis=axis, p0=axis.value, p1=float(to_value),
-                   p_min=min(axis.value, to_value), p_max=max(axis.value, to_value), settle=settle, dt=dt, ds=ds,
+    axis = vehicle_parameter(model, parameter, to_value, speed, log=log)
+    return _follow(model, speed=speed, axis=axis, p0=axis.start, p1=axis.target,
+                   p_min=min(axis.start, axis.target), p_max=max(axis.start, axis.target), settle=settle, dt=dt, ds=ds,
                    ds_max=ds_max, ds_min=ds_min, max_points=max_points, tol=tol, checkpoint=checkpoint,
                    progress=progress, workers=workers, symmetric=symmetric, locate_floquet=locate_floquet)
 
@@ -205,7 +205,7 @@ def vehicle_parameter_branch(model: VehicleModel, *, parameter: str, to_value: f
 def _follow(model, *, speed, axis, p0, p1, p_min, p_max, settle, dt, ds, ds_max, ds_min, max_points, tol,
             checkpoint, progress, workers, symmetric, locate_floquet) -> Branch:
     """:func:`vehicle_branch` (``axis`` None: in the speed) or :func:`vehicle_parameter_branch`."""
-    name, unit = ("speed", "m/s") if axis is None else (axis.key, axis.unit)
+    name, unit = ("speed", "m/s") if axis is None else (axis.name, axis.name_unit)
     r = H.run(model, speed, settle, dt=dt)
     if r.status != "ok":
         raise RailhuntInputError(f"cannot start the branch at {speed:g} m/s: {r.message}")
@@ -247,7 +247,7 @@ def _follow(model, *, speed, axis, p0, p1, p_min, p_max, settle, dt, ds, ds_max,
     if orbit.status != "ok":
         return Branch(status="failed", message=f"failed: the start orbit at {speed:g} m/s did not converge: "
                                                f"{orbit.message}", parameter_name=name, parameter_unit=unit)
-    where = {} if axis is None else {"parameter": axis.key, "speed": speed}
+    where = {} if axis is None else {"parameter": axis.name, "speed": speed}
     signature = json.dumps({"vehicle": model.description.source, "parameters": model.description.parameters,
                             "from": p0, "to": p1, "tol": tol, "dt": r.dt, "symmetric": mirror is not None, **where},
                            sort_keys=True, default=str)

@@ -208,7 +208,7 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
 
     p_scale, p_name, p_unit = speed_scale, "speed", "m/s"
     if parameter is not None:
-        args_of, p_scale, p_name, p_unit = parameter.args, parameter.scale, parameter.key, parameter.unit
+        args_of, p_scale, p_name, p_unit = parameter.args, parameter.scale, parameter.name, parameter.name_unit
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=hook, start=start, check=K.vehicle_check, fixed=[L.ws(i, 2) for i in range(4)],
                            scale=scale, parameter_scale=p_scale, fd=fd, state_names=names, state_units=units,
@@ -360,7 +360,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
 
 
 def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: str, to_value: float,
-                           speed: float, model: WagonModel | None = None, **kwargs) -> Branch:
+                           speed: float, model: WagonModel | None = None, log: bool = False, **kwargs) -> Branch:
     """The branch of hunting cycles at a fixed ``speed`` in one parameter of the parameter file.
 
     The same continuation as :func:`wagon_branch` (and the same keyword arguments: ``method``,
@@ -380,6 +380,9 @@ def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: 
         The value towards which the branch is followed first [the key's unit].
     speed : float
         The fixed speed [m/s].
+    log : bool
+        Follow log10 of the parameter (one that spans decades, e.g. K_clear from 1e7 to 1e9 N/m);
+        the branch's parameter is then ``log10(<key>)``.
     """
     from railhunt.studies.model_parameter import wagon_parameter
 
@@ -387,8 +390,8 @@ def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: 
         raise RailhuntInputError(f"speed must be a positive speed [m/s], got {speed!r}")
     params = params if params is not None else (model.params if model is not None else load_parameters())
     model = model or WagonModel(params)
-    axis = wagon_parameter(model, parameter, to_value, speed)
-    return _follow(params, model, speed=speed, axis=axis, p0=axis.value, p1=float(to_value), **kwargs)
+    axis = wagon_parameter(model, parameter, to_value, speed, log=log)
+    return _follow(params, model, speed=speed, axis=axis, p0=axis.start, p1=axis.target, **kwargs)
 
 
 def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0, ds_max=20.0, ds_min=0.05,
@@ -403,13 +406,13 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
     model = model or WagonModel(params)
     method, dt = flow_defaults(model, method, dt)
     tol = float(tol if tol is not None else TOL_DEFAULTS[default_tolerance_key(model)])
-    where = {} if axis is None else {"parameter": axis.key, "speed": speed}
+    where = {} if axis is None else {"parameter": axis.name, "speed": speed}
     signature = json.dumps({"params": to_dict(params), "from": p0, "to": p1, "method": method,
                             "dt": dt, "tol": tol, "fd": fd, "settle": settle,
                             "x0": None if x0 is None else np.asarray(x0, float).tolist(),
                             "enter_speed": enter_speed, **where}, sort_keys=True)
     restored = Branch.load_checkpoint(checkpoint, signature) if checkpoint else None
-    name, unit = ("speed", "m/s") if axis is None else (axis.key, axis.unit)
+    name, unit = ("speed", "m/s") if axis is None else (axis.name, axis.name_unit)
     if restored is not None and restored.points and "scale" in restored.extra:
         # resume: the problem is rebuilt from what the checkpoint kept, without settling again
         sh = wagon_shooting(model, period=restored.extra["period0"], scale=np.array(restored.extra["scale"]),
@@ -432,7 +435,7 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
             sh = wagon_shooting(model, period=start.period_guess, scale=sh.scale, method=method, dt=dt, fd=fd,
                                 stability_tol=stability_tol, workers=workers, residual_scale=sh.residual_scale,
                                 parameter=axis)
-            orbit = replace(orbit, parameter=axis.value)
+            orbit = replace(orbit, parameter=axis.start)
         extra = {"scale": sh.scale.tolist(), "residual_scale": sh.residual_scale.tolist(),
                  "period0": start.period_guess, "settle": start.settle_message,
                  "guess_residual": start.guess_residual, "n_steps": sh.n_steps, **where}
