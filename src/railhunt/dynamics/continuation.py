@@ -337,6 +337,8 @@ class _Scaled:
         self.su = np.asarray(problem.u_scale(period_scale), dtype=float)
         self.sf = np.asarray(problem.f_scale(), dtype=float)
         self.sp = float(problem.parameter_scale)
+        # the problem's least-squares cut-off (ShootingProblem.lstsq_rcond), else the default
+        self.rcond = float(getattr(problem, "lstsq_rcond", LSTSQ_RCOND))
 
     def z(self, u, p):
         return np.concatenate([np.asarray(u) / self.su, [p / self.sp]])
@@ -355,8 +357,8 @@ class _Scaled:
         return lin, lin.residual / self.sf, fz
 
 
-def _lstsq(a, b):
-    x, *_ = np.linalg.lstsq(a, b, rcond=LSTSQ_RCOND)
+def _lstsq(a, b, rcond: float = LSTSQ_RCOND):
+    x, *_ = np.linalg.lstsq(a, b, rcond=rcond)
     return x
 
 
@@ -365,11 +367,11 @@ def _cond(a):
     return float(s[0] / s[-1]) if s[-1] > 0 else math.inf
 
 
-def _tangent(fz, t_prev):
+def _tangent(fz, t_prev, rcond: float = LSTSQ_RCOND):
     a = np.vstack([fz, t_prev[None, :]])
     b = np.zeros(a.shape[0])
     b[-1] = 1.0
-    t = _lstsq(a, b)
+    t = _lstsq(a, b, rcond)
     t /= np.linalg.norm(t)
     return t if t @ t_prev >= 0 else -t
 
@@ -426,7 +428,7 @@ def _correct(sc: _Scaled, z_base, t, sigma, fz_base, *, tol, max_iter=12, broyde
             n_fresh += 1
             since_fresh = 0
         best = min(best, rn)
-        dz = _lstsq(a, -g)
+        dz = _lstsq(a, -g, sc.rcond)
         z_new = z + dz
         g_new = np.concatenate([sc.residual(z_new), [t @ (z_new - z_base) - sigma]])
         if not np.all(np.isfinite(g_new)):
@@ -472,7 +474,7 @@ def _correct_chord(sc: _Scaled, z_base, t, sigma, fz_base, *, tol, max_iter, max
             n_fresh += 1
             hist = [rn]
         g = np.concatenate([f, [t @ (z - z_base) - sigma]])
-        dz = _lstsq(a, -g)
+        dz = _lstsq(a, -g, sc.rcond)
         for _ in range(max_halvings + 1):
             f_new = sc.residual(z + dz)
             if np.all(np.isfinite(f_new)) and float(np.max(np.abs(f_new))) <= 4.0 * rn:
@@ -495,7 +497,7 @@ def _correct_newton(sc: _Scaled, z_base, t, sigma, *, tol, max_iter):
         rn = float(np.max(np.abs(f)))
         if rn < tol:
             return _Correction(z, True, it - 1, rn, n_fresh)
-        dz = _lstsq(np.vstack([fz, t[None, :]]), -g)
+        dz = _lstsq(np.vstack([fz, t[None, :]]), -g, sc.rcond)
         lam = 1.0
         for _ in range(4):
             z_new = z + lam * dz
@@ -570,7 +572,7 @@ def locate_fold(problem, u, p, *, period_scale: float = 1.0, tol: float = 1e-9, 
             return (*sc.up(z), False, rn, "linearisation failed along the null vector")
         grad_g = -(w @ (fz2 - fz)) * nv / eps
         jac = np.vstack([fz, grad_g[None, :]])
-        dz = _lstsq(jac, -np.concatenate([f, [g]]))
+        dz = _lstsq(jac, -np.concatenate([f, [g]]), sc.rcond)
         z = z + dz
         lin, f, fz = sc.linearize(z)
         if not lin.ok:
@@ -749,7 +751,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                     break
                 if not lin.ok:
                     break
-                z[:-1] += _lstsq(fz[:, :-1], -f)
+                z[:-1] += _lstsq(fz[:, :-1], -f, sc.rcond)
             if not (lin.ok and rn < tol):
                 branch.status = "failed"
                 branch.message = (f"failed: the start point does not converge at {problem.parameter_name} = {p0:.6g}: "
@@ -774,7 +776,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                 return branch
             z = cor.z
             lin, f, fz = sc.linearize(z)
-            t = _tangent(fz, t)
+            t = _tangent(fz, t, sc.rcond)
             branch.points.append(make_point(z, t, ds, cor.iterations, cor.residual, lin, fz))
         if on_point:
             on_point(branch)
@@ -798,7 +800,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                 if predictor == "secant":
                     t_n = (cor.z - z) / np.linalg.norm(cor.z - z)
                 else:
-                    t_n = _tangent(fz_n, t)
+                    t_n = _tangent(fz_n, t, sc.rcond)
                 if t_n @ t >= cos_turn or ds <= ds_min or (param_step and len(branch.points) == 1):
                     accepted = True
                 else:

@@ -44,10 +44,23 @@ from railhunt.solver.cache import enable_cache
 from railhunt.solver.rk4 import no_check, plain_hook, rk4_hooked
 from railhunt.solver.status import status_message
 
-__all__ = ["LSTSQ_RCOND", "no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
+__all__ = ["LSTSQ_RCOND", "NEUTRAL_FRICTION_RCOND", "no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
            "ShootingProblem", "Linearization", "PeriodicOrbit", "find_periodic_orbit",
            "floquet_multipliers", "nontrivial_multipliers", "floquet_split", "stability_of", "section_crossings",
            "crossing_states", "orbit_from_trajectory"]
+
+
+#: Relative cut-off of the singular values in Newton's least-squares steps (here and in
+#: :mod:`railhunt.dynamics.continuation`), the default of ``ShootingProblem(lstsq_rcond=…)``:
+#: resolve all but rounding-level directions. Measured on the Cooperrider car's Hopf branch: with
+#: 1e-9 the corrector stalls at 56.73 m/s, with 1e-13 it runs through to the fold at 52.01 m/s.
+LSTSQ_RCOND = 1e-13
+#: The cut-off where dry friction sticks all round a cycle (the Y25 wagon's shooting problem): the
+#: element's friction state is then a neutral direction of the periodicity equations (any preload
+#: in the sticking band repeats). Measured on the wagon's flange cycle: its centre-pivot pitch
+#: moments give singular values of 1e-8 and 2e-6 against 393 (scaled); resolving them (1e-13)
+#: put steps of 150 state scales into those moments, and the minimum-norm step leaves them alone.
+NEUTRAL_FRICTION_RCOND = 1e-9
 
 
 # ---------------------------------------------------------------------------------------------
@@ -331,7 +344,7 @@ class ShootingProblem:
                  state_names=None, state_units=None, parameter_name: str = "p", parameter_unit: str = "-",
                  observables=None, stability_tol: float = 1e-6, fd_eps_period: float | None = None,
                  workers: int = 1, compiled: bool = True, residual_scale=None, symmetry=None,
-                 arclength_scale=None, stop_reasons=None):
+                 arclength_scale=None, stop_reasons=None, lstsq_rcond: float = LSTSQ_RCOND):
         if fd not in ("forward", "central"):
             raise RailhuntInputError(f"fd must be 'forward' or 'central', got {fd!r}")
         if int(n_steps) < 4:
@@ -383,6 +396,7 @@ class ShootingProblem:
         self._pool = None
         self.n_runs = 0                     # integrations done (for benchmarks)
         self.stop_reasons = dict(stop_reasons or {})
+        self.lstsq_rcond = float(lstsq_rcond)   # cut-off of the least-squares steps (LSTSQ_RCOND)
         self.last_stop = None               # (status, parameter, why) of the last run that stopped
         if compiled:
             enable_cache(*(f for f in (rhs, self.hook, self.start, self.check, jac) if f is not None))
@@ -746,21 +760,14 @@ class PeriodicOrbit:
         return plot_orbit(self, ax=ax, **kwargs)
 
 
-#: Relative cut-off of the singular values in Newton's least-squares steps (here and in
-#: :mod:`railhunt.dynamics.continuation`). A dry-friction element that sticks all round a cycle
-#: leaves its friction state a neutral direction of the periodicity equations (any preload in the
-#: sticking band repeats): measured on the Y25 wagon's flange cycle, its centre-pivot pitch moments
-#: give singular values of 1e-8 and 2e-6 against 393 (scaled), and resolving them (cut-off 1e-13)
-#: put steps of 150 state scales into those moments; the minimum-norm step leaves them alone.
-LSTSQ_RCOND = 1e-9
 
 
-def _scaled_solve(a, b):
+def _scaled_solve(a, b, rcond: float = LSTSQ_RCOND):
     """Least-squares (minimum-norm) solution of a x = b and the condition number of a."""
     try:
         s = np.linalg.svd(a, compute_uv=False)
         cond = float(s[0] / s[-1]) if s[-1] > 0 else math.inf
-        x, *_ = np.linalg.lstsq(a, b, rcond=LSTSQ_RCOND)
+        x, *_ = np.linalg.lstsq(a, b, rcond=rcond)
     except np.linalg.LinAlgError:
         return np.full(a.shape[1], np.nan), math.inf
     return x, cond
@@ -827,7 +834,7 @@ def find_periodic_orbit(problem: ShootingProblem, x0, period: float, p: float, *
         if res_norm < tol:          # the guess is already an orbit to the tolerance
             return _orbit(problem, u, p, lin, it - 1, res_norm, measure)
         a = lin.f_u * su[None, :] / sf[:, None]
-        du, cond = _scaled_solve(a, -fs)
+        du, cond = _scaled_solve(a, -fs, problem.lstsq_rcond)
         if not np.all(np.isfinite(du)):
             break
         lam = 1.0

@@ -39,8 +39,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
-from railhunt.dynamics.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section, crossing_states,
-                                        find_periodic_orbit, section_crossings)
+from railhunt.dynamics.periodic import (NEUTRAL_FRICTION_RCOND, PeriodicOrbit, ShootingProblem, coordinate_section,
+                                        crossing_states, find_periodic_orbit, section_crossings)
 from railhunt.studies.simulate import BODIES, simulate
 from railhunt.studies.vehicle_hunting import stop_reasons
 from railhunt.studies.vehicle_continuation import SPEED_SCALE, split_start
@@ -215,7 +215,7 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
                            workers=workers,
                            parameter_name=p_name, parameter_unit=p_unit, observables=body_observables(model),
                            stability_tol=stability_tol, residual_scale=residual_scale,
-                           stop_reasons=stop_reasons(model))
+                           stop_reasons=stop_reasons(model), lstsq_rcond=NEUTRAL_FRICTION_RCOND)
 
 
 def _settle(model: WagonModel, speed: float, settle: float, method: str, dt: float, *, perturb_y: float = 0.005,
