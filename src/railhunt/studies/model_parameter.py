@@ -15,6 +15,7 @@ the two ends to rounding in every array, and the arrays are assembled again for 
 """
 from __future__ import annotations
 
+import copy
 import math
 from collections import OrderedDict
 from typing import Callable
@@ -98,8 +99,7 @@ class ModelParameter:
         else:
             self.name, self.name_unit, self.start, self.target = key, unit, value, to_value
             self.scale = PARAMETER_SCALE_FRACTION * (abs(value) if value != 0.0 else abs(to_value - value))
-        self.model = build(value)
-        a0 = self._model_args(self.model)
+        a0 = self._model_args(build(value))
         a1 = self._model_args(build(to_value))
         am = self._model_args(build(0.5 * (value + to_value)))
         self._check_same_structure(a0, a1)
@@ -140,10 +140,16 @@ class ModelParameter:
             self._models.popitem(last=False)
         return m
 
-    def describe(self) -> str:
-        how = "interpolated between assemblies" if self.affine else "assembled for every value"
-        return (f"{self.name} [{self.name_unit}] at {self.speed:g} m/s, {self.value:g} → {self.to_value:g} "
-                f"{self.unit} ({how})")
+def shooting_axis(model, parameter, speed_scale: float):
+    """The parameter of a vehicle's shooting problem: (args_of, scale, name, unit) of the speed
+    (``parameter`` None; its arclength unit ``speed_scale`` [m/s]) or of a :class:`ModelParameter`."""
+    if parameter is not None:
+        return parameter.args, parameter.scale, parameter.name, parameter.name_unit
+
+    def args_of(v):
+        return model.args([0.0], [float(v)])
+
+    return args_of, speed_scale, "speed", "m/s"
 
 
 def _is_data(i: int) -> bool:
@@ -216,10 +222,10 @@ def vehicle_parameter(model, key: str, to_value: float, speed: float, log: bool 
         node = node[part]
     if isinstance(node, bool) or not isinstance(node, (int, float)):
         raise RailhuntInputError(f"'{key}' is not a number ({node!r}): it cannot be a continuation parameter")
-    base = _nested_copy(desc.parameters)
+    base = copy.deepcopy(desc.parameters)
 
     def build(q):
-        values = _nested_copy(base)
+        values = copy.deepcopy(base)
         d = values
         parts = key.split(".")
         for part in parts[:-1]:
@@ -229,7 +235,3 @@ def vehicle_parameter(model, key: str, to_value: float, speed: float, log: bool 
                             friction=model.friction)
 
     return ModelParameter(key, desc.units.get(key, "-"), float(node), to_value, speed, build, log=log)
-
-
-def _nested_copy(d):
-    return {k: _nested_copy(v) if isinstance(v, dict) else v for k, v in d.items()}

@@ -16,6 +16,7 @@ from railhunt.dynamics.continuation import Branch, SpecialPoint, continue_period
 from railhunt.dynamics.periodic import ShootingProblem, coordinate_section, find_periodic_orbit, orbit_from_trajectory
 from railhunt.errors import RailhuntInputError
 from railhunt.studies import vehicle_hunting as H
+from railhunt.studies.model_parameter import shooting_axis, vehicle_parameter
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle.model import VehicleModel
 
@@ -131,12 +132,7 @@ def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, 
     split = model.p[K.G_NK] > 0 and model.friction
     fixed = [int(model.assembly.iw[i, K.IW_PITCH]) for i in range(model.n_wheelsets) if model.assembly.iw[i, K.IW_PITCH] >= 0]
 
-    def args_of(v):
-        return model.args([0.0], [float(v)])
-
-    p_scale, p_name, p_unit = SPEED_SCALE, "speed", "m/s"
-    if parameter is not None:
-        args_of, p_scale, p_name, p_unit = parameter.args, parameter.scale, parameter.name, parameter.name_unit
+    args_of, p_scale, p_name, p_unit = shooting_axis(model, parameter, SPEED_SCALE)
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=K.vehicle_friction_hook if split else None,
                            start=split_start if split else K.vehicle_rate_start, check=K.vehicle_check,
@@ -191,8 +187,6 @@ def vehicle_parameter_branch(model: VehicleModel, *, parameter: str, to_value: f
     from there towards ``to_value`` [the parameter's unit]; it stops when the parameter leaves the
     range between the two values. ``log``: follow log10 of the parameter (one spanning decades).
     """
-    from railhunt.studies.model_parameter import vehicle_parameter
-
     if not (np.isfinite(speed) and speed > 0):
         raise RailhuntInputError(f"speed must be a positive speed [m/s], got {speed!r}")
     axis = vehicle_parameter(model, parameter, to_value, speed, log=log)

@@ -42,6 +42,7 @@ from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
 from railhunt.dynamics.periodic import (NEUTRAL_FRICTION_RCOND, PeriodicOrbit, ShootingProblem, coordinate_section,
                                         crossing_states, find_periodic_orbit, section_crossings)
 from railhunt.studies.simulate import BODIES, simulate
+from railhunt.studies.model_parameter import shooting_axis, wagon_parameter
 from railhunt.studies.vehicle_hunting import stop_reasons
 from railhunt.studies.vehicle_continuation import SPEED_SCALE, split_start
 from railhunt.errors import RailhuntInputError
@@ -203,12 +204,7 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     hook = K.vehicle_friction_hook if method == "rk4_split" else None
     start = wagon_start if method == "rk4_split" else K.vehicle_rate_start
 
-    def args_of(v):
-        return model.args([0.0], [float(v)])
-
-    p_scale, p_name, p_unit = speed_scale, "speed", "m/s"
-    if parameter is not None:
-        args_of, p_scale, p_name, p_unit = parameter.args, parameter.scale, parameter.name, parameter.name_unit
+    args_of, p_scale, p_name, p_unit = shooting_axis(model, parameter, speed_scale)
     return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
                            hook=hook, start=start, check=K.vehicle_check, fixed=[L.ws(i, 2) for i in range(4)],
                            scale=scale, parameter_scale=p_scale, fd=fd, state_names=names, state_units=units,
@@ -384,8 +380,6 @@ def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: 
         Follow log10 of the parameter (one that spans decades, e.g. K_clear from 1e7 to 1e9 N/m);
         the branch's parameter is then ``log10(<key>)``.
     """
-    from railhunt.studies.model_parameter import wagon_parameter
-
     if not (np.isfinite(speed) and speed > 0):
         raise RailhuntInputError(f"speed must be a positive speed [m/s], got {speed!r}")
     params = params if params is not None else (model.params if model is not None else load_parameters())
