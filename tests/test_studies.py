@@ -143,9 +143,14 @@ def test_step_limit_decreases_with_kclear(engaged_states, rigid_params):
 
 
 def test_impact_stiffness_study_short_run():
-    res = S.impact_stiffness_study((1e7, 1e9), speed=25.0, duration=6.0, critical=False, scheduler="serial",
-                                   n_probe=4)
+    # the critical speed is asked for from 10 m/s, where no limit cycle lives: the ramp fails, and
+    # the message must say so per K_clear rather than quote a range without it
+    res = S.impact_stiffness_study((1e7, 1e9), speed=25.0, duration=6.0, critical=True, start_speed=10.0,
+                                   ramp_rate=1.0, scheduler="serial", n_probe=4)
     assert res.status == "ok"
+    assert list(res.dataset["critical_status"].values) == ["failed", "failed"]
+    for k in ("1e+07", "1e+09"):
+        assert f"K_clear {k} N/m: no critical speed, failed: no limit cycle to start from" in res.message
     ds = res.to_xarray()
     assert list(ds["kclear"].values) == [1e7, 1e9]
     lim = ds["step_limit_engaged"].values
@@ -160,7 +165,7 @@ def test_impact_stiffness_study_short_run():
     assert np.all(ds["dt"].values <= 0.5 * ds["step_limit_rk4"].values + 1e-15)
     assert ds["primary_force"].dims == ("kclear", "loop_t", "primary_element")
     assert np.all(np.isfinite(ds["amplitude"].values))
-    assert np.all(np.isnan(ds["critical_speed"].values))   # skipped
+    assert np.all(np.isnan(ds["critical_speed"].values))
     for kind in ("loops", "lateral", "amplitudes", "step"):
         assert isinstance(res.plot(kind), matplotlib.figure.Figure)
 

@@ -345,8 +345,8 @@ def ramp_collapse_speed(ramp, settle: float) -> tuple[float, str]:
     return float(ramp.speed[below[0]]), ""
 
 
-def _survives(model, speed, start, duration, method, threshold):
-    r = simulate(model=model, speed=float(speed), duration=duration, x0=start, method=method)
+def _survives(model, speed, start, duration, method, threshold, dt=None):
+    r = simulate(model=model, speed=float(speed), duration=duration, x0=start, method=method, dt=dt)
     if r.status != "ok":
         return True, r        # diverged from the cycle: not a collapse to the centre
     return _wheel_oscillation(r, 3.0) > threshold, r
@@ -355,14 +355,17 @@ def _survives(model, speed, start, duration, method, threshold):
 def nonlinear_critical_speed(params: WagonParameters | None = None, *, start_speed: float = 30.0,
                              settle: float = 10.0, rate: float = 0.02, end_speed: float = 5.0,
                              refine_tol: float = 0.1, refine_duration: float = 30.0,
-                             method: str = "rk4_split", model: WagonModel | None = None,
-                             progress=None) -> SaddleNodeResult:
+                             method: str = "rk4_split", dt: float | None = None,
+                             model: WagonModel | None = None, progress=None) -> SaddleNodeResult:
     """The first saddle node: ramp the hunting wagon down until its limit cycle collapses.
 
     Seed §4.1: settle in the limit cycle at ``start_speed``, then lower the speed linearly by
     ``rate`` (m/s per second) and find where the amplitude collapses. The ramp's estimate lags
     the true fold (the cycle needs time to decay); it is refined by constant-speed runs started on
     the limit cycle (the state the ramp had at a higher speed) and bisection to ``refine_tol``.
+
+    ``method`` and ``dt`` [s] are those of :func:`~railhunt.studies.simulate.simulate` (None: its
+    default step for the method), for the ramp and every refinement run.
 
     Returns
     -------
@@ -373,7 +376,7 @@ def nonlinear_critical_speed(params: WagonParameters | None = None, *, start_spe
     model = model or WagonModel(params or load_parameters())
     t_ramp = (start_speed - end_speed) / rate
     profile = [(0.0, start_speed), (settle, start_speed), (settle + t_ramp, end_speed)]
-    ramp = simulate(model=model, speed=profile, duration=settle + t_ramp, method=method,
+    ramp = simulate(model=model, speed=profile, duration=settle + t_ramp, method=method, dt=dt,
                     progress=progress, chunk=5.0)
     v_ramp, why = ramp_collapse_speed(ramp, settle)
     if not np.isfinite(v_ramp):
@@ -385,7 +388,7 @@ def nonlinear_critical_speed(params: WagonParameters | None = None, *, start_spe
     evals = []
 
     def lives(v):
-        ok, _ = _survives(model, v, start, refine_duration, method, HUNTING_THRESHOLD)
+        ok, _ = _survives(model, v, start, refine_duration, method, HUNTING_THRESHOLD, dt)
         evals.append((float(v), bool(ok)))
         return ok
 

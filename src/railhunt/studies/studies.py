@@ -477,7 +477,7 @@ def impact_stiffness_task(kclear, *, params_json: str, speed: float = 25.0, dura
                           stop_speed: float = 33.0, last: float = 5.0, n_probe: int = 24,
                           dt_safety: float = 0.5, critical: bool = True, ramp_rate: float = 0.02,
                           start_speed: float = 30.0, refine_tol: float = 0.1, refine_duration: float = 30.0,
-                          critical_method: str = "rk4_split", probe_method: str = "rk4_split"):
+                          critical_method: str = "rk4", probe_method: str = "rk4_split"):
     """One K_clear of :func:`impact_stiffness_study`, as an :class:`xarray.Dataset` (a sweep task).
 
     Steps: (1) a probe run at ``speed`` ("rk4_split"); if no clearance stop engages on its limit
@@ -486,7 +486,8 @@ def impact_stiffness_task(kclear, *, params_json: str, speed: float = 25.0, dura
     ``speed``; (2) the limit cycle at ``speed`` with "rk4" at dt = min(seed's 5e-5 s,
     ``dt_safety`` × the smaller limit), a whole fraction of the 5 ms output interval; (3) the
     nonlinear critical speed (:func:`~railhunt.studies.hunting.nonlinear_critical_speed`) when
-    ``critical``. Parameters as in :func:`impact_stiffness_study`.
+    ``critical``, at the step of (2) with "rk4" (the automatic step with "rk4_split").
+    Parameters as in :func:`impact_stiffness_study`.
     """
     import xarray as xr
 
@@ -546,7 +547,8 @@ def impact_stiffness_task(kclear, *, params_json: str, speed: float = 25.0, dura
     if critical:
         w0 = time.perf_counter()
         ncs = nonlinear_critical_speed(model=model, start_speed=start_speed, rate=ramp_rate, refine_tol=refine_tol,
-                                       refine_duration=refine_duration, method=critical_method)
+                                       refine_duration=refine_duration, method=critical_method,
+                                       dt=dt if critical_method == "rk4" else None)
         walls["critical_speed"] = time.perf_counter() - w0
         ncs_speed, ncs_unc, ncs_ramp = ncs.speed, ncs.uncertainty, ncs.ramp_estimate
         ncs_status, ncs_msg = ncs.status, ncs.message
@@ -649,7 +651,7 @@ def impact_stiffness_study(kclears=(1e7, 5e7, 1e8, 1e9), params: WagonParameters
                            speed: float = 25.0, duration: float = 25.0, ramp_rate: float = 0.02,
                            stop_speed: float = 33.0, critical: bool = True, start_speed: float = 30.0,
                            refine_tol: float = 0.1, refine_duration: float = 30.0,
-                           critical_method: str = "rk4_split", n_probe: int = 24, dt_safety: float = 0.5,
+                           critical_method: str = "rk4", n_probe: int = 24, dt_safety: float = 0.5,
                            scheduler=None, out_dir=None, progress=None) -> ImpactStiffnessResult:
     """Time step, limit cycle and nonlinear critical speed for several impact stiffnesses.
 
@@ -669,8 +671,14 @@ def impact_stiffness_study(kclears=(1e7, 5e7, 1e8, 1e9), params: WagonParameters
         amplitudes per body and the primary-suspension force–displacement loops (Figs. 18–20).
     (c) the nonlinear critical speed by the ramp of seed §4.1 at ``ramp_rate`` [m/s²] from
         ``start_speed`` and bisection to ``refine_tol`` (when ``critical``), integrated with
-        ``critical_method`` ("rk4_split": its step, ~8e-4 s, is below the limit of the mechanical
-        block with engaged stops for every K_clear studied — see ``rho_mechanics_engaged``).
+        ``critical_method`` at the step of (b) ("rk4", the default), or at the split scheme's
+        automatic step ("rk4_split", ~8e-4 s, faster). Why not the split step by default: it is
+        stable with engaged stops (below the limit of the mechanical block, see
+        ``rho_mechanics_engaged``), but it does not resolve the impacts. On the 28–30 m/s flange
+        cycle the wheels lift and land; at K_clear 1e8 and 1e9 N/m ramps of 60 s with either
+        scheme derailed at some steps from 1.25e-4 s up (a wheel landing at 0.9–3 MN, then
+        flying off the rail), none at 1e-4 s and below, and none at 1e7 and 5e7 N/m
+        (docs/seed-comparison.md §4).
 
     Parameters
     ----------
@@ -725,6 +733,12 @@ def impact_stiffness_study(kclears=(1e7, 5e7, 1e8, 1e9), params: WagonParameters
              f"{dts.min():.3g} s (K_clear {res.kclears[np.argmin(dts)]:g})"]
     if np.any(np.isfinite(vc)):
         parts.append(f"nonlinear critical speed {np.nanmin(vc):.2f} to {np.nanmax(vc):.2f} m/s")
+    # a K_clear whose critical speed is missing is named, so that the range above is not read as
+    # covering every stiffness
+    crit_status = ds["critical_status"].values
+    for k, v, st, msg in zip(res.kclears, vc, crit_status, ds["critical_message"].values):
+        if str(st) not in ("ok", "skipped"):
+            parts.append(f"K_clear {k:g} N/m: " + ("no critical speed, " if not np.isfinite(v) else "") + str(msg))
     if not np.any(ds["engaged_at_speed"].values):
         # the wheelsets centre themselves when the wagon does not hunt (dry friction may hold the
         # bogie frames off-centre, so their max |y| is no sign of hunting)
