@@ -2,6 +2,7 @@
 reference systems with known answers (railhunt.dynamics.periodic, .continuation, .hopf)."""
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -102,6 +103,32 @@ def test_newton_failure_says_residual_and_condition():
     assert "residual" in orb.message and "condition number" in orb.message
     assert "least smooth state" in orb.message
     assert np.all(np.isnan(orb.amplitude))
+
+
+@numba.njit(cache=True)
+def _hopf_with_a_one_sided_state(t, x, dxdt, args):
+    # the normal form (x0, x1) and a state x2 that decays only while positive (rate 20 1/s): at
+    # x2 = 0 a perturbation up is wiped out within the period, one down is kept, as a dry-friction
+    # state at its limit
+    hopf_snlc_rhs(t, x[:2], dxdt[:2], args)
+    dxdt[2] = -20.0 * max(x[2], 0.0)
+
+
+def test_smoothness_report_names_a_one_sided_state_apart():
+    pb = ShootingProblem(_hopf_with_a_one_sided_state, lambda mu: (mu, 0.0, 0.0, 1.0), 3,
+                         coordinate_section(3, 1, 0.0), n_steps=400, fd_eps=1e-4,
+                         state_names=("x", "y", "z"), parameter_name="mu")
+    r = math.sqrt(0.5 * (1 + math.sqrt(1 + 4 * 0.1)))      # the stable cycle at μ = 0.1 (module docstring)
+    u = pb.pack(np.array([r, 0.0, 0.0]), 2 * math.pi)
+    defect, ratio = pb.smoothness_defect(u, 0.1, one_sided=True)
+    names = [pb.state_names[j] for j in pb.active]
+    z = names.index("z")
+    assert ratio[z] < 1e-6 and defect[z] > 1.99                # forward wiped out, backward kept
+    others = [j for j in range(len(names)) if j != z]
+    assert np.all(ratio[others] > 0.9) and np.all(defect[others] < 0.05)
+    text = pb.smoothness_report(u, 0.1)
+    assert "1 state(s) one-sided" in text and text.endswith(": z")
+    assert text.startswith("least smooth state x (") or text.startswith("least smooth state y (")
 
 
 def test_newton_onto_a_stationary_solution_is_not_an_orbit():

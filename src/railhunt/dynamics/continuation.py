@@ -1008,12 +1008,8 @@ class PeriodicBranchProblem:
         return {"period": float(u[-1]), "amplitude": amp, "oscillation": osc}
 
     def diagnose(self, u, p) -> str:
-        defect = self.sh.smoothness_defect(u, p)
-        k = int(np.argmax(defect))
-        name = self.sh.state_names[self.sh.active[k]]
         stop = self.sh.stop_text() if hasattr(self.sh, "stop_text") else ""
-        return (f"least smooth state {name} (forward/backward differences of the flow differ by "
-                f"{100 * defect[k]:.0f} %)" + (f"; {stop}" if stop else ""))
+        return self.sh.smoothness_report(u, p) + (f"; {stop}" if stop else "")
 
 
 def continue_periodic_orbits(shooting, orbit, *, checkpoint=None, signature: str = "", restored: Branch | None = None,

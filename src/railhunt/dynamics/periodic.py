@@ -61,6 +61,13 @@ LSTSQ_RCOND = 1e-13
 #: moments give singular values of 1e-8 and 2e-6 against 393 (scaled); resolving them (1e-13)
 #: put steps of 150 state scales into those moments, and the minimum-norm step leaves them alone.
 NEUTRAL_FRICTION_RCOND = 1e-9
+#: A state whose smaller one-sided difference of the flow is below this fraction of the larger is
+#: "held at a one-sided limit" by :meth:`ShootingProblem.smoothness_report`. Measured on the Y25
+#: wagon's large cycle (Hunt–Crossley, orbits at 18.17, 17.22 and 17.52 m/s): 5–8 primary friction
+#: states at their limit give 0–0.09 (defects 1.67–2.0) on every orbit; every other state 0.89 or
+#: more (defects ≤ 0.06 on converged orbits, 0.26 in K_primary_ws4_left_z where the corrector
+#: stopped at 17.52 m/s).
+ONE_SIDED_RATIO = 0.3
 
 
 # ---------------------------------------------------------------------------------------------
@@ -596,12 +603,15 @@ class ShootingProblem:
         rhs(0.0, x, out, args)
         return out
 
-    def smoothness_defect(self, u, p):
+    def smoothness_defect(self, u, p, *, one_sided: bool = False):
         """Per active state: mismatch of forward and backward differences of the flow [-].
 
         ‖D⁺_j − D⁻_j‖ / ‖D⁺_j + D⁻_j‖·2 for column j of the monodromy matrix; near 0 where the flow is
         smooth in that state, of order 1 where a switching (stick–slip, a stop, flange contact) lies
-        within the finite-difference step. Costs 2·n_active runs.
+        within the finite-difference step. Costs 2·n_active runs. With ``one_sided`` also
+        min(‖D⁺_j‖, ‖D⁻_j‖)/max(…) [-]: near 0 where a perturbation one way is wiped out and the
+        other way kept (a dry-friction state at its limit), which gives a defect of 2 at every
+        orbit of a branch, converged or not.
         """
         x0 = self.state(u)
         period = float(u[-1])
@@ -619,7 +629,29 @@ class ShootingProblem:
         dm = (base - eb) / sc
         num = np.linalg.norm(dp - dm, axis=1)
         den = np.linalg.norm(dp + dm, axis=1) + 1e-300
-        return 2.0 * num / den
+        defect = 2.0 * num / den
+        if not one_sided:
+            return defect
+        a, b = np.linalg.norm(dp, axis=1), np.linalg.norm(dm, axis=1)
+        return defect, np.minimum(a, b) / (np.maximum(a, b) + 1e-300)
+
+    def smoothness_report(self, u, p) -> str:
+        """Where the flow is not smooth at (u, p), in words: the least smooth state apart from those
+        held at a one-sided limit (named separately), with its defect (:meth:`smoothness_defect`)."""
+        defect, ratio = self.smoothness_defect(u, p, one_sided=True)
+        names = [self.state_names[j] for j in self.active]
+        held = np.flatnonzero(ratio < ONE_SIDED_RATIO)
+        rest = np.setdiff1d(np.arange(defect.size), held)
+        parts = []
+        if rest.size:
+            k = rest[np.argmax(defect[rest])]
+            parts.append(f"least smooth state {names[k]} (forward/backward differences of the flow differ by "
+                         f"{100 * defect[k]:.0f} %)")
+        if held.size:
+            shown = ", ".join(names[j] for j in held[:4]) + (", …" if held.size > 4 else "")
+            parts.append(f"{held.size} state(s) one-sided, a perturbation one way wiped out (a friction "
+                         f"limit; so on every orbit of a branch): {shown}")
+        return "; ".join(parts)
 
     # -- orbit measures -----------------------------------------------------------------------
     def measure(self, x0, period, p, save_every: int = 1):
@@ -861,10 +893,7 @@ def find_periodic_orbit(problem: ShootingProblem, x0, period: float, p: float, *
     msg = (f"Newton {how} at {problem.parameter_name} = {p:.6g}: "
            f"scaled residual {res_norm:.3g} (largest in {worst}), condition number {cond:.3g}")
     if diagnose and lin is not None and lin.ok:
-        defect = problem.smoothness_defect(u, p)
-        k = int(np.argmax(defect))
-        msg += (f"; least smooth state {problem.state_names[problem.active[k]]} "
-                f"(forward/backward differences differ by {100 * defect[k]:.0f} %)")
+        msg += "; " + problem.smoothness_report(u, p)
     return _failed_orbit(problem, u, p, max_iter, res_norm, cond, msg)
 
 
