@@ -313,6 +313,10 @@ class SaddleNodeResult:
         return plots_hunting.plot_ramp(self, **kwargs)
 
 
+#: Window of the wheelsets' oscillation in which a ramp's cycle counts as collapsed [s].
+COLLAPSE_WINDOW = 1.0
+
+
 def _wheel_envelope(r, window):
     """Half the peak-to-peak lateral motion of the wheelsets over a trailing window [m] (largest
     of the four): an oscillation amplitude, free of the offsets at which dry friction holds them."""
@@ -326,6 +330,23 @@ def _wheel_envelope(r, window):
     return out
 
 
+def _collapsed_after(settle: float):
+    """A ``stop_when`` for :func:`simulate`: the ramp has done its work once the wheelsets'
+    oscillation over the last :data:`COLLAPSE_WINDOW` of a chunk after ``settle`` [s] is below
+    :data:`HUNTING_THRESHOLD`, which is what :func:`ramp_collapse_speed` looks for (the rest of the
+    ramp down to its end speed would cost as much again)."""
+    ws = [L.ws(i, 1) for i in range(4)]
+
+    def collapsed(t, x):
+        if t.size < 2 or t[-1] - COLLAPSE_WINDOW < settle or t[-1] - t[0] < COLLAPSE_WINDOW:
+            return None
+        y = x[t >= t[-1] - COLLAPSE_WINDOW][:, ws]
+        if np.max(0.5 * (y.max(axis=0) - y.min(axis=0))) < HUNTING_THRESHOLD:
+            return "the limit cycle has collapsed"
+        return None
+    return collapsed
+
+
 def ramp_collapse_speed(ramp, settle: float) -> tuple[float, str]:
     """Speed [m/s] at which a ramp-down's hunting stops, or NaN and why not.
 
@@ -335,7 +356,7 @@ def ramp_collapse_speed(ramp, settle: float) -> tuple[float, str]:
     """
     if ramp.status != "ok":
         return math.nan, f"the ramp stopped: {ramp.message}"
-    env = _wheel_envelope(ramp, 1.0)
+    env = _wheel_envelope(ramp, COLLAPSE_WINDOW)
     ref = np.median(env[(ramp.t > settle - 5.0) & (ramp.t < settle)])
     if not ref > HUNTING_THRESHOLD:
         return math.nan, "no limit cycle to start from"
@@ -377,7 +398,7 @@ def nonlinear_critical_speed(params: WagonParameters | None = None, *, start_spe
     t_ramp = (start_speed - end_speed) / rate
     profile = [(0.0, start_speed), (settle, start_speed), (settle + t_ramp, end_speed)]
     ramp = simulate(model=model, speed=profile, duration=settle + t_ramp, method=method, dt=dt,
-                    progress=progress, chunk=5.0)
+                    progress=progress, chunk=5.0, stop_when=_collapsed_after(settle))
     v_ramp, why = ramp_collapse_speed(ramp, settle)
     if not np.isfinite(v_ramp):
         return SaddleNodeResult("collapse", math.nan, math.nan, math.nan, ramp, status="failed",

@@ -483,7 +483,7 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
              dt: float | None = None, rtol: float | None = None, atol: float = 1e-9,
              output_interval: float = OUTPUT_INTERVAL, model: WagonModel | None = None, x0=None,
              chunk: float = 1.0, progress=None, checkpoint: str | Path | None = None,
-             resume: str = "auto", check_step: bool = True) -> SimulationResult:
+             resume: str = "auto", check_step: bool = True, stop_when=None) -> SimulationResult:
     """Simulate the wagon on straight, ideal track.
 
     Parameters
@@ -526,6 +526,10 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
         anything is integrated).
     check_step : bool
         Refuse an RK4 step larger than the stability limit at the settled state.
+    stop_when : callable, optional
+        ``stop_when(t, states)`` after each chunk, with that chunk's samples; a string it returns
+        ends the run there (status "ok", the string in the message), e.g. once a ramp's cycle has
+        collapsed.
 
     Returns
     -------
@@ -615,6 +619,7 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
             raise RailhuntInputError(f"cannot resume: {why}")
     resumed_from = t_now
     status, message, stop = "ok", "", None
+    ended = early = None
     stop_reasons = {}
     n_out_per_chunk = max(1, int(round(chunk / output_interval)))
     wall0 = time.perf_counter()
@@ -657,10 +662,15 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
                 status, message = "diverged", f"diverged: {r.message}"
             break
         t_now, x_now = float(r.t[-1]), r.x[-1].copy()
+        ended = stop_when(r.t, r.x) if stop_when is not None else None
+        if ended:
+            early = f"ended at t = {t_now:g} s ({float(np.interp(t_now, sp_t, sp_v)):g} m/s): {ended}"
         if ckpt is not None:
             _save_checkpoint(ckpt, signature, np.concatenate(t_parts), np.concatenate(x_parts), n_steps, n_rhs)
         if progress is not None:
             progress(t_now, duration)
+        if ended:
+            break
     wall = time.perf_counter() - wall0
     t_all = np.concatenate(t_parts) if t_parts else np.array([0.0])
     x_all = np.concatenate(x_parts) if x_parts else x0[None, :]
@@ -672,6 +682,8 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
     if status == "ok":
         message = f"ok: {duration:g} s simulated at {sp_v[0]:g} m/s" + (
             f" to {sp_v[-1]:g} m/s" if sp_v.size > 1 else "")
+        if early:
+            message = f"ok: {early}"
     return SimulationResult(t=t_all, states=x_all, aux=aux, status=status, message=message, speed_t=sp_t,
                             speed_v=sp_v, static_state=static, static_aux=static_aux, params=params,
                             method=method, options=options, wall_s=wall, n_steps=n_steps, n_rhs=n_rhs,
