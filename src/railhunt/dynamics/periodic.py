@@ -649,8 +649,8 @@ class ShootingProblem:
                          f"{100 * defect[k]:.0f} %)")
         if held.size:
             shown = ", ".join(names[j] for j in held[:4]) + (", …" if held.size > 4 else "")
-            parts.append(f"{held.size} state(s) one-sided, a perturbation one way wiped out (a friction "
-                         f"limit; so on every orbit of a branch): {shown}")
+            parts.append(f"{held.size} state(s) one-sided, a perturbation one way wiped out as at a friction "
+                         f"limit (non-smooth on converged orbits too): {shown}")
         return "; ".join(parts)
 
     # -- orbit measures -----------------------------------------------------------------------
