@@ -120,7 +120,8 @@ def test_smoothness_report_names_a_one_sided_state_apart():
                          state_names=("x", "y", "z"), parameter_name="mu")
     r = math.sqrt(0.5 * (1 + math.sqrt(1 + 4 * 0.1)))      # the stable cycle at μ = 0.1 (module docstring)
     u = pb.pack(np.array([r, 0.0, 0.0]), 2 * math.pi)
-    defect, ratio = pb.smoothness_defect(u, 0.1, one_sided=True)
+    defect, ratio = pb.smoothness_measures(u, 0.1)
+    assert np.array_equal(pb.smoothness_defect(u, 0.1), defect)
     names = [pb.state_names[j] for j in pb.active]
     z = names.index("z")
     assert ratio[z] < 1e-6 and defect[z] > 1.99                # forward wiped out, backward kept

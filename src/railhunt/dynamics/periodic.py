@@ -603,16 +603,20 @@ class ShootingProblem:
         rhs(0.0, x, out, args)
         return out
 
-    def smoothness_defect(self, u, p, *, one_sided: bool = False):
+    def smoothness_defect(self, u, p):
         """Per active state: mismatch of forward and backward differences of the flow [-].
 
         ‖D⁺_j − D⁻_j‖ / ‖D⁺_j + D⁻_j‖·2 for column j of the monodromy matrix; near 0 where the flow is
         smooth in that state, of order 1 where a switching (stick–slip, a stop, flange contact) lies
-        within the finite-difference step. Costs 2·n_active runs. With ``one_sided`` also
-        min(‖D⁺_j‖, ‖D⁻_j‖)/max(…) [-]: near 0 where a perturbation one way is wiped out and the
-        other way kept (a dry-friction state at its limit), which gives a defect of 2 at every
-        orbit of a branch, converged or not.
+        within the finite-difference step. Costs 2·n_active runs.
         """
+        return self.smoothness_measures(u, p)[0]
+
+    def smoothness_measures(self, u, p):
+        """Per active state: the defect of :meth:`smoothness_defect` [-] and the one-sided ratio
+        min(‖D⁺_j‖, ‖D⁻_j‖)/max(…) [-], near 0 where a perturbation one way is wiped out and the
+        other way kept (a dry-friction state at its limit, whose defect is then 2 at every orbit of
+        a branch, converged or not). Costs 2·n_active runs."""
         x0 = self.state(u)
         period = float(u[-1])
         h, _, _ = self._steps(x0, period, p)
@@ -629,16 +633,13 @@ class ShootingProblem:
         dm = (base - eb) / sc
         num = np.linalg.norm(dp - dm, axis=1)
         den = np.linalg.norm(dp + dm, axis=1) + 1e-300
-        defect = 2.0 * num / den
-        if not one_sided:
-            return defect
         a, b = np.linalg.norm(dp, axis=1), np.linalg.norm(dm, axis=1)
-        return defect, np.minimum(a, b) / (np.maximum(a, b) + 1e-300)
+        return 2.0 * num / den, np.minimum(a, b) / (np.maximum(a, b) + 1e-300)
 
     def smoothness_report(self, u, p) -> str:
         """Where the flow is not smooth at (u, p), in words: the least smooth state apart from those
-        held at a one-sided limit (named separately), with its defect (:meth:`smoothness_defect`)."""
-        defect, ratio = self.smoothness_defect(u, p, one_sided=True)
+        held at a one-sided limit (named separately), with its defect (:meth:`smoothness_measures`)."""
+        defect, ratio = self.smoothness_measures(u, p)
         names = [self.state_names[j] for j in self.active]
         held = np.flatnonzero(ratio < ONE_SIDED_RATIO)
         rest = np.setdiff1d(np.arange(defect.size), held)
@@ -790,8 +791,6 @@ class PeriodicOrbit:
         from railhunt.plots.continuation import plot_orbit
 
         return plot_orbit(self, ax=ax, **kwargs)
-
-
 
 
 def _scaled_solve(a, b, rcond: float = LSTSQ_RCOND):

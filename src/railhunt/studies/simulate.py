@@ -619,7 +619,7 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
             raise RailhuntInputError(f"cannot resume: {why}")
     resumed_from = t_now
     status, message, stop = "ok", "", None
-    ended = early = None
+    ended = None
     stop_reasons = {}
     n_out_per_chunk = max(1, int(round(chunk / output_interval)))
     wall0 = time.perf_counter()
@@ -663,8 +663,6 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
             break
         t_now, x_now = float(r.t[-1]), r.x[-1].copy()
         ended = stop_when(r.t, r.x) if stop_when is not None else None
-        if ended:
-            early = f"ended at t = {t_now:g} s ({float(np.interp(t_now, sp_t, sp_v)):g} m/s): {ended}"
         if ckpt is not None:
             _save_checkpoint(ckpt, signature, np.concatenate(t_parts), np.concatenate(x_parts), n_steps, n_rhs)
         if progress is not None:
@@ -682,8 +680,8 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
     if status == "ok":
         message = f"ok: {duration:g} s simulated at {sp_v[0]:g} m/s" + (
             f" to {sp_v[-1]:g} m/s" if sp_v.size > 1 else "")
-        if early:
-            message = f"ok: {early}"
+        if ended:
+            message = f"ok: ended at t = {t_now:g} s ({float(np.interp(t_now, sp_t, sp_v)):g} m/s): {ended}"
     return SimulationResult(t=t_all, states=x_all, aux=aux, status=status, message=message, speed_t=sp_t,
                             speed_v=sp_v, static_state=static, static_aux=static_aux, params=params,
                             method=method, options=options, wall_s=wall, n_steps=n_steps, n_rhs=n_rhs,
