@@ -1,6 +1,7 @@
 """Shooting, Floquet multipliers, pseudo-arclength continuation and Hopf branch switching on
 reference systems with known answers (railhunt.dynamics.periodic, .continuation, .hopf)."""
 import math
+from types import SimpleNamespace
 
 import numba
 import numpy as np
@@ -359,6 +360,51 @@ def test_newton_and_chord_correctors_find_the_same_fold(broyden_iter, predictor)
         assert len(br.folds()) == 1 and br.special[-1].kind == "hopf"
     # (the secant steps through the vanishing orbit at μ = 0 onto the same orbits half a period
     # on; its Hopf end is then only a detected fold)
+
+
+class CornerProblem:
+    """F(u, p) = (p − 1 + 3|u₁| + u₁/10, u₂ − u₁²): the branch p = 1 − 3|u₁| − u₁/10 turns at a corner
+    (u₁ = 0, p = 1) through 143°, as a branch of a piecewise-smooth model does where a stick–slip
+    transition enters its orbit; no pseudo-arclength step of any size turns it."""
+
+    m = 2
+    parameter_scale = 1.0
+    parameter_name, parameter_unit = "p", "-"
+
+    def residual(self, u, p):
+        return np.array([p - 1.0 + 3.0 * abs(u[0]) + 0.1 * u[0], u[1] - u[0] ** 2])
+
+    def linearize(self, u, p):
+        f_u = np.array([[3.0 * np.sign(u[0]) + 0.1, 0.0], [-2.0 * u[0], 1.0]])
+        return SimpleNamespace(residual=self.residual(u, p), f_u=f_u, f_p=np.array([1.0, 0.0]), ok=True)
+
+    def u_scale(self, period_scale):
+        return np.ones(2)
+
+    def f_scale(self):
+        return np.ones(2)
+
+
+@pytest.mark.parametrize("broyden_iter", [6, -1])
+def test_a_corner_of_the_branch_is_passed_by_a_jump(broyden_iter):
+    kw = dict(direction=1, ds=0.1, ds_min=1e-3, ds_max=0.2, p_min=-0.5, p_max=2.0, max_points=80, tol=1e-11,
+              broyden_iter=broyden_iter, max_corrector=20)
+    u0 = np.array([-0.5, 0.25])
+    p0 = 1.0 - 1.5 + 0.05
+    stuck = continue_branch(CornerProblem(), u0, p0, jump_corners=False, **kw)
+    assert stuck.status == "failed" and "smallest step" in stuck.message
+    assert 0.99 < stuck.points[-1].parameter < 1.0
+    br = continue_branch(CornerProblem(), u0, p0, **kw)
+    assert br.status == "ok" and "left the range" in br.message, br.message
+    (fold,) = br.folds()
+    assert "passed by a jump" in fold.message
+    before, after = br.points[fold.index], br.points[fold.index + 1]
+    assert before.u[0] < 0 < after.u[0]
+    assert abs(fold.parameter - 1.0) < 0.01          # the corner, from the two legs' tangents
+    beyond = [pt for pt in br.points[fold.index + 1:]]
+    assert len(beyond) > 5 and beyond[-1].parameter < -0.5
+    for pt in beyond:                                 # the other leg, not the first one again
+        assert pt.u[0] > 0 and abs(pt.parameter - (1.0 - 3.1 * pt.u[0])) < 1e-9
 
 
 def test_crossing_states_reintegrate_between_samples():

@@ -114,6 +114,40 @@ def test_wagon_branch_in_the_creep_friction_coefficient(wagon, start30):
     assert closure(wagon) > 1e-3
 
 
+def test_the_second_fold_is_passed_by_a_jump(wagon):
+    # At 17.5185 m/s the wagon's unstable branch turns at a fold that no pseudo-arclength step
+    # turns (docs/continuation.md). Resumed from the last two orbits before it (the checkpoint of
+    # the command in the data file's source), the continuation fails at the smallest step, finds
+    # the other leg at a speed just before the turn, and it is a fold: the one real multiplier
+    # outside the unit circle (1.3) is inside on the other leg.
+    from pathlib import Path
+
+    from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
+    from railhunt.studies.wagon_continuation import wagon_shooting
+
+    saved = Branch.load_checkpoint(Path(__file__).parent / "data" / "y25" / "orbits_before_the_second_fold.npz")
+    ex = saved.extra
+    sh = wagon_shooting(wagon, period=ex["period0"], scale=np.array(ex["scale"]),
+                        residual_scale=np.array(ex["residual_scale"]), n_steps=ex["n_steps"])
+    a, b = saved.points
+    br = continue_periodic_orbits(sh, None, restored=saved, ds_min=0.05, ds_max=20.0, p_min=15.0, p_max=20.0,
+                                  max_points=3, tol=1e-4, measure_every=4, predictor="secant", max_turn_deg=60.0,
+                                  broyden_iter=-1, max_corrector=60, fast_iter=20, slow_iter=40, locate=False,
+                                  locate_floquet=False, period_scale=ex["period_scale"])
+    assert len(br.points) == 3, br.message
+    (fold,) = br.folds()
+    assert "passed by a jump" in fold.message and fold.index == 1
+    far = br.points[2]
+    assert far.parameter < b.parameter
+    # a periodic orbit of the map that runs: the residual recomputed by a fresh run
+    assert np.max(np.abs(sh.residual(far.u, far.parameter) / sh.f_scale())) < 1e-4
+    # not the orbit the branch came from at that speed, and near the turn
+    d = lambda x, y: np.max(np.abs((x - y)[:-1] / sh.u_scale(x[-1])[:-1]))
+    assert d(far.u, a.u) > 0.2 * d(b.u, a.u) and d(far.u, b.u) < 4 * d(b.u, a.u)
+    assert b.n_unstable == 1 and abs(b.spectrum).max() > 1.1
+    assert far.n_unstable == 0 and far.stable
+
+
 @pytest.mark.slow
 def test_wagon_branch_in_mu_meets_the_ramp(wagon):
     # Two ways to the edge of the large cycle in the (μ, V) plane: at 18 m/s the branch in the

@@ -30,6 +30,13 @@ Special points between two consecutive points:
 * period doubling: a real multiplier crosses −1; torus (Neimark–Sacker): a complex pair crosses the
   unit circle; located by the Illinois regula falsi on the test function along the branch's
   arclength, each trial point corrected onto the branch (Kuznetsov 2004, §10.3).
+
+Folds with a corner. Where a piecewise-smooth model's branch turns at an angle above 90° (a
+stick–slip transition entering the orbit), the corrector's hyperplane beyond the last point meets
+no solution at any step size. Before giving up at the smallest step the loop looks for the other
+leg at the previous point's parameter, from the last point reflected through itself
+(:func:`_jump_across`), and records a fold "passed by a jump" (a jump over a turning point at
+fixed parameter, from the known leg to the other).
 """
 from __future__ import annotations
 
@@ -649,7 +656,8 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                     branch: Branch | None = None, on_point: Callable | None = None,
                     progress: Callable | None = None, first_special: SpecialPoint | None = None,
                     predictor: str = "tangent", max_corrector: int = 12, broyden_iter: int = 6,
-                    fast_iter: int = 4, slow_iter: int = 7, locate_floquet: bool = True) -> Branch:
+                    fast_iter: int = 4, slow_iter: int = 7, locate_floquet: bool = True,
+                    jump_corners: bool = True) -> Branch:
     """Follow the branch through (u0, p0) by pseudo-arclength continuation.
 
     Parameters
@@ -704,6 +712,12 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         The step grows by 1.5 after a correction in at most ``fast_iter`` iterations and shrinks
         by 0.7 after more than ``slow_iter`` (Newton converges only linearly on a piecewise-smooth
         flow map: give it more).
+    jump_corners : bool
+        Where the corrector fails at the smallest step, look for the branch's other leg at the
+        previous point's parameter before giving up (:func:`_jump_across`): a fold with a corner, as
+        a stick–slip transition makes one, cannot be turned by pseudo-arclength steps of any size.
+        A leg found so is recorded as a fold "passed by a jump"; the next failure right after a
+        jump ends the branch (it would jump back).
 
     Returns
     -------
@@ -786,6 +800,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
     branch.observable_units = list(getattr(problem, "obs_units", []))
     branch.base = getattr(problem, "base", None)
     status, message = "ok", f"reached {max_points} points"
+    jumped_at = -1              # index of the last point reached by a jump across a fold
     while len(branch.points) < max_points:
         p_now = sc.up(z)[1]
         if progress:
@@ -801,7 +816,8 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                     t_n = (cor.z - z) / np.linalg.norm(cor.z - z)
                 else:
                     t_n = _tangent(fz_n, t, sc.rcond)
-                if t_n @ t >= cos_turn or ds <= ds_min or (param_step and len(branch.points) == 1):
+                if (t_n @ t >= cos_turn or ds <= ds_min or (param_step and len(branch.points) == 1)
+                        or jumped_at == len(branch.points) - 1):
                     accepted = True
                 else:
                     why = f"the tangent turned by {math.degrees(math.acos(min(1.0, max(-1.0, t_n @ t)))):.0f}°"
@@ -812,13 +828,31 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
             # even if the tangent turned (a corner of a piecewise-smooth branch)
             ds = max(0.5 * ds, ds_min) if ds > ds_min else 0.5 * ds
             if ds < ds_min:
-                status = "failed"
-                u_f, p_f = sc.up(cor.z if np.all(np.isfinite(cor.z)) else z)
-                message = (f"failed: the corrector did not converge beyond {problem.parameter_name} = {p_now:.6g} "
-                           f"{branch.parameter_unit} at the smallest step ({why}; "
-                           f"condition number {branch.points[-1].condition:.3g})" + _diagnosis(problem, sc, z))
-                break
-            continue
+                jumped = None
+                if jump_corners and len(branch.points) >= 2 and jumped_at != len(branch.points) - 1:
+                    a = branch.points[-2]
+                    n_b = branch.points[-1].n_unstable
+                    other = (lambda lin_j: int(np.sum(np.abs(spectrum(lin_j)) > 1.0 + stab_tol)) != n_b) \
+                        if spectrum else None
+                    jumped = _jump_across(sc, sc.z(a.u, a.parameter), z, tol=tol, other_leg=other)
+                if jumped is None:
+                    status = "failed"
+                    tried = " (no other leg at the previous point's parameter)" if jump_corners else ""
+                    message = (f"failed: the corrector did not converge beyond {problem.parameter_name} = {p_now:.6g} "
+                               f"{branch.parameter_unit} at the smallest step ({why}; "
+                               f"condition number {branch.points[-1].condition:.3g}){tried}" + _diagnosis(problem, sc, z))
+                    break
+                cor, lin_n, f_n, fz_n = jumped
+                # the next step is one in the parameter alone, along the new leg: at a sharp turn the
+                # chord from the last point to the other leg runs across between the legs
+                t_n = np.zeros(z.size)
+                t_n[-1] = 1.0 if cor.z[-1] > z[-1] else -1.0
+                if predictor != "secant":
+                    t_n = _tangent(fz_n, t_n, sc.rcond)
+                jumped_at = len(branch.points)
+                ds = max(ds_min, min(float(np.linalg.norm(cor.z - z)), ds_max))
+            else:
+                continue
         ds_used = ds
         pt = make_point(cor.z, t_n, ds_used, cor.iterations, cor.residual, lin_n, fz_n)
         prev = branch.points[-1]
@@ -831,8 +865,10 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         sc.broyden_iter = broyden_iter
         end = _detect(problem, sc, branch, k, z_prev, t_prev, fz_prev, ds_used, tol, locate, period_scale,
                       locate_floquet)
+        if jumped_at == k + 1:
+            _mark_jump(branch, k, p_now)
         # step control: fast corrections allow a longer step
-        if cor.iterations <= fast_iter:
+        elif cor.iterations <= fast_iter:
             ds = min(ds * 1.5, ds_max)
         elif cor.iterations > slow_iter:
             ds = max(ds * 0.7, ds_min)
@@ -858,6 +894,65 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
     if on_point:
         on_point(branch)
     return branch
+
+
+def _jump_across(sc: _Scaled, z_a, z_b, *, tol, max_iter=10, other_leg=None):
+    """The branch's other leg beyond a fold that pseudo-arclength steps cannot turn.
+
+    Near a fold at p*, two solutions exist at a parameter before it; at a corner (a fold where the
+    branch is only piecewise smooth, e.g. where a stick–slip transition enters the orbit) the legs
+    meet at an angle above 90°, and the corrector's hyperplane beyond the last point z_b meets
+    neither. So the other leg is looked for at a fixed parameter (the corrector with the hyperplane
+    p = const) from the last point reflected through itself, as on a parabola p = p* − κ s² through
+    z_a and z_b: at p_b − c (p_b − p_a) from z_b + √c (z_b − z_a).
+
+    * c = 1 (at p_a): a solution is the other leg when it is not z_a again (‖z − z_a‖ >
+      ‖z_b − z_a‖/5: at a sharp turn the legs lie closer together than z_b to z_a; measured on the
+      wagon, 0.44 of it) and lies near the turn (‖z − z_b‖ < 4 ‖z_b − z_a‖; scaled norms).
+    * With ``other_leg(lin)`` (a test that tells the legs apart, e.g. one multiplier more or fewer
+      outside the unit circle than at z_b, as across a fold) first c = 4, then c = 1, then 16: away
+      from the turn, where the Jacobian is not nearly singular, the next steps along the new leg
+      converge (measured on the wagon: from the orbit at c = 1, 0.7 mm/s from the fold, every step
+      failed).
+
+    Returns
+    -------
+    (_Correction, lin, f, fz) at the solution, or None.
+    """
+    gap = float(np.linalg.norm(z_b - z_a))
+    if not gap > 0:
+        return None
+    e_p = np.zeros(z_b.size)
+    e_p[-1] = 1.0
+    for c in ((4.0, 1.0, 16.0) if other_leg is not None else (1.0,)):
+        z0 = z_b + math.sqrt(c) * (z_b - z_a)
+        z0[-1] = z_b[-1] - c * (z_b[-1] - z_a[-1])
+        # Newton's method with fresh Jacobians: across a corner the derivative is not z_b's, and
+        # near the turn a chord iteration wanders (measured on the wagon: at c = 4 the chord
+        # iteration from the guess's Jacobian diverged, Newton converged in 5 iterations)
+        cor = _correct(sc, z0, e_p, 0.0, None, tol=tol, max_iter=max_iter, broyden_iter=0)
+        near = np.linalg.norm(cor.z - z_b) < 4.0 * math.sqrt(c) * gap
+        if not (cor.ok and near and (c != 1.0 or np.linalg.norm(cor.z - z_a) > 0.2 * gap)):
+            continue
+        lin, f, fz = sc.linearize(cor.z)
+        if lin.ok and (other_leg is None or other_leg(lin)):
+            return cor, lin, f, fz
+    return None
+
+
+def _mark_jump(branch: Branch, k: int, p_last: float) -> None:
+    """Record that points k and k + 1 lie on the two legs of a fold passed by :func:`_jump_across`."""
+    note = (f"passed by a jump: the corrector failed at the smallest step beyond "
+            f"{branch.parameter_name} = {p_last:.6g} {branch.parameter_unit}, and the other leg was "
+            f"found at a fixed parameter just before the turn (a corner of the branch, or a turn sharper "
+            f"than the smallest step)")
+    folds = [s for s in branch.special if s.kind == "fold" and s.index == k]
+    if folds:
+        folds[-1].message += "; " + note
+    else:
+        a = branch.points[k]
+        branch.special.append(SpecialPoint("fold", k, float(p_last), a.u.copy(), False, math.nan,
+                                           complex(1.0), "detected: " + note))
 
 
 def _diagnosis(problem, sc, z) -> str:
@@ -886,11 +981,15 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
                                                  tol=tol)
             lo, hi = sorted((a.parameter, b.parameter))
             # a fold between the two points lies beyond both parameter values (it is the turning point)
-            plausible = ok and np.isfinite(p_f) and abs(p_f - p_est) <= 2 * abs(b.parameter - a.parameter) + 1e-9
+            slack = 0.01 * (hi - lo)
+            beyond = (p_f >= hi - slack) if a.tangent[-1] > 0 else (p_f <= lo + slack)
+            plausible = (ok and np.isfinite(p_f) and abs(p_f - p_est) <= 2 * abs(b.parameter - a.parameter) + 1e-9
+                         and beyond)
             if plausible:
                 sp = SpecialPoint("fold", k, float(p_f), u_f, True, res, complex(1.0), "located: " + msg)
             else:
-                sp.message = f"detected (bordered Newton: {msg}); parameter from the tangents"
+                where = "" if not (ok and np.isfinite(p_f)) or beyond else f" at {p_f:.6g}, not beyond the points"
+                sp.message = f"detected (bordered Newton: {msg}{where}); parameter from the tangents"
         if point_data and sp.located:
             try:
                 sp.data = {key: v for key, v in point_data(sp.u, sp.parameter, None).items()}

@@ -162,7 +162,7 @@ def residual_scales(scale, jitter, tol: float) -> np.ndarray:
 def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str | None = None,
                    dt: float | None = None, fd: str = "forward", stability_tol: float = 0.02,
                    speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None,
-                   parameter=None) -> ShootingProblem:
+                   parameter=None, n_steps: int | None = None) -> ShootingProblem:
     """The shooting problem of the wagon's hunting cycles, parameter the speed V [m/s].
 
     Parameters
@@ -191,6 +191,9 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     parameter : ModelParameter, optional
         Continue in this parameter of the wagon at its fixed speed
         (:func:`railhunt.studies.model_parameter.wagon_parameter`) instead of the speed.
+    n_steps : int, optional
+        RK4 steps per period, in place of ceil(period/dt): the same discrete map as an earlier
+        problem's (a resumed branch).
     """
     method, dt = flow_defaults(model, method, dt)
     table = _state_table(model)
@@ -205,7 +208,8 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     start = wagon_start if method == "rk4_split" else K.vehicle_rate_start
 
     args_of, p_scale, p_name, p_unit = shooting_axis(model, parameter, speed_scale)
-    return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=int(math.ceil(period / dt)),
+    n_steps = int(n_steps) if n_steps is not None else int(math.ceil(period / dt))
+    return ShootingProblem(K.vehicle_rhs, args_of, n, section, n_steps=n_steps,
                            hook=hook, start=start, check=K.vehicle_check, fixed=[L.ws(i, 2) for i in range(4)],
                            scale=scale, parameter_scale=p_scale, fd=fd, state_names=names, state_units=units,
                            workers=workers,
@@ -409,10 +413,11 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
     name, unit = ("speed", "m/s") if axis is None else (axis.name, axis.name_unit)
     if restored is not None and restored.points and "scale" in restored.extra:
         # resume: the problem is rebuilt from what the checkpoint kept, without settling again
+        # the same discrete map as before the interruption: its number of steps, not one from period0
         sh = wagon_shooting(model, period=restored.extra["period0"], scale=np.array(restored.extra["scale"]),
                             method=method, dt=dt, fd=fd, stability_tol=stability_tol, workers=workers,
                             residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])),
-                            parameter=axis)
+                            parameter=axis, n_steps=restored.extra.get("n_steps"))
         orbit, extra = None, restored.extra
     else:
         restored = None
@@ -428,7 +433,7 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
         if axis is not None:        # the same map, its parameter the axis instead of the speed
             sh = wagon_shooting(model, period=start.period_guess, scale=sh.scale, method=method, dt=dt, fd=fd,
                                 stability_tol=stability_tol, workers=workers, residual_scale=sh.residual_scale,
-                                parameter=axis)
+                                parameter=axis, n_steps=sh.n_steps)
             orbit = replace(orbit, parameter=axis.start)
         extra = {"scale": sh.scale.tolist(), "residual_scale": sh.residual_scale.tolist(),
                  "period0": start.period_guess, "settle": start.settle_message,
