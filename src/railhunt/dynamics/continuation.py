@@ -34,9 +34,8 @@ Special points between two consecutive points:
 Folds with a corner. Where a piecewise-smooth model's branch turns at an angle above 90° (a
 stick–slip transition entering the orbit), the corrector's hyperplane beyond the last point meets
 no solution at any step size. Before giving up at the smallest step the loop looks for the other
-leg at the previous point's parameter, from the last point reflected through itself
-(:func:`_jump_across`), and records a fold "passed by a jump" (a jump over a turning point at
-fixed parameter, from the known leg to the other).
+leg by Newton's method at a fixed parameter just before the turn, from the last point reflected
+through itself (:func:`_jump_across`), and records a fold "passed by a jump".
 """
 from __future__ import annotations
 
@@ -713,8 +712,8 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         by 0.7 after more than ``slow_iter`` (Newton converges only linearly on a piecewise-smooth
         flow map: give it more).
     jump_corners : bool
-        Where the corrector fails at the smallest step, look for the branch's other leg at the
-        previous point's parameter before giving up (:func:`_jump_across`): a fold with a corner, as
+        Where the corrector fails at the smallest step, look for the branch's other leg at a fixed
+        parameter just before the turn before giving up (:func:`_jump_across`): a fold with a corner, as
         a stick–slip transition makes one, cannot be turned by pseudo-arclength steps of any size.
         A leg found so is recorded as a fold "passed by a jump"; the next failure right after a
         jump ends the branch (it would jump back).
@@ -837,7 +836,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                     jumped = _jump_across(sc, sc.z(a.u, a.parameter), z, tol=tol, other_leg=other)
                 if jumped is None:
                     status = "failed"
-                    tried = " (no other leg at the previous point's parameter)" if jump_corners else ""
+                    tried = " (no other leg found by a jump)" if jump_corners else ""
                     message = (f"failed: the corrector did not converge beyond {problem.parameter_name} = {p_now:.6g} "
                                f"{branch.parameter_unit} at the smallest step ({why}; "
                                f"condition number {branch.points[-1].condition:.3g}){tried}" + _diagnosis(problem, sc, z))
