@@ -46,7 +46,7 @@ SECTIONS = {"contact": "Contact geometry", "critical": "Critical speeds", "sweep
 REQUIRES = {"frequency": ("sweep",)}
 #: Wall time of the whole report on 2 cores [min], as measured by ``time railhunt report [--quick]``
 #: (the README and ``--help`` quote these; each report's header gives its own).
-REPORT_MINUTES = {"full": 23.4, "quick": 8.2}
+REPORT_MINUTES = {"full": 23.4, "quick": 8.8}
 
 
 @dataclass
