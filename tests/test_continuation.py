@@ -401,7 +401,7 @@ def test_a_corner_of_the_branch_is_passed_by_a_jump(broyden_iter):
     before, after = br.points[fold.index], br.points[fold.index + 1]
     assert before.u[0] < 0 < after.u[0]
     assert abs(fold.parameter - 1.0) < 0.01          # the corner, from the two legs' tangents
-    beyond = [pt for pt in br.points[fold.index + 1:]]
+    beyond = br.points[fold.index + 1:]
     assert len(beyond) > 5 and beyond[-1].parameter < -0.5
     for pt in beyond:                                 # the other leg, not the first one again
         assert pt.u[0] > 0 and abs(pt.parameter - (1.0 - 3.1 * pt.u[0])) < 1e-9

@@ -733,10 +733,13 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
     cos_turn = math.cos(math.radians(max_turn_deg))
     stab_tol = float(getattr(problem, "stability_tol", 1e-6))
 
+    def n_unstable(mu):
+        return int(np.sum(np.abs(mu) > 1.0 + stab_tol)) if mu.size else 0
+
     def make_point(z, t, ds_used, it, res, lin, fz):
         u, p = sc.up(z)
         mu = spectrum(lin) if spectrum else np.zeros(0)
-        n_unst = int(np.sum(np.abs(mu) > 1.0 + stab_tol)) if mu.size else 0
+        n_unst = n_unstable(mu)
         data = point_data(u, p, lin) if point_data else {}
         return BranchPoint(p, u, t, ds_used, it, res, _cond(np.vstack([fz, t[None, :]])), mu, n_unst == 0,
                            n_unst, data)
@@ -828,15 +831,15 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
             ds = max(0.5 * ds, ds_min) if ds > ds_min else 0.5 * ds
             if ds < ds_min:
                 jumped = None
-                if jump_corners and len(branch.points) >= 2 and jumped_at != len(branch.points) - 1:
+                try_jump = jump_corners and len(branch.points) >= 2 and jumped_at != len(branch.points) - 1
+                if try_jump:
                     a = branch.points[-2]
                     n_b = branch.points[-1].n_unstable
-                    other = (lambda lin_j: int(np.sum(np.abs(spectrum(lin_j)) > 1.0 + stab_tol)) != n_b) \
-                        if spectrum else None
+                    other = (lambda lin_j: n_unstable(spectrum(lin_j)) != n_b) if spectrum else None
                     jumped = _jump_across(sc, sc.z(a.u, a.parameter), z, tol=tol, other_leg=other)
                 if jumped is None:
                     status = "failed"
-                    tried = " (no other leg found by a jump)" if jump_corners else ""
+                    tried = " (no other leg found by a jump)" if try_jump else ""
                     message = (f"failed: the corrector did not converge beyond {problem.parameter_name} = {p_now:.6g} "
                                f"{branch.parameter_unit} at the smallest step ({why}; "
                                f"condition number {branch.points[-1].condition:.3g}){tried}" + _diagnosis(problem, sc, z))
