@@ -473,3 +473,19 @@ def test_symmetry_input_errors():
         ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2), symmetry=[1, -1])
     with pytest.raises(RailhuntInputError, match="symmetry"):
         ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2), symmetry=[1, -1, 0.5, 1])
+
+
+def test_a_crossing_counts_only_beyond_the_stability_tolerance():
+    # Multipliers of sticking friction states lie at 1 ± rounding (the Y25's small cycle: 30 of
+    # them, 1 ± 1e-9): their passing of |μ| = 1 is no crossing. A complex pair from 0.990 to
+    # 1.0038 (the small cycle's torus bifurcation, tolerance 2e-3) is one.
+    from railhunt.dynamics.continuation import _classify
+
+    pair_a, pair_b = 0.990 * np.exp(0.37j), 1.0038 * np.exp(0.32j)
+    mu_a = np.array([1 + 1e-9, 1 - 1e-9, pair_a, np.conj(pair_a), 0.5])
+    mu_b = np.array([1 - 1e-9, 1 + 1e-9, pair_b, np.conj(pair_b), 0.5])
+    assert _classify(mu_a, mu_b, 2e-3) == [("torus", 2)]
+    # without a tolerance the rounding counts, as it did before
+    assert [k for k, _ in _classify(mu_a, mu_b, 0.0)] == ["branch_point", "branch_point", "torus"]
+    # a real multiplier from just inside the tolerance to beyond it crosses
+    assert _classify(np.array([1.001]), np.array([1.01]), 2e-3) == [("branch_point", 0)]

@@ -116,7 +116,7 @@ def test_differences_follow_the_order_of_the_speeds():
     n = {"nonlinear_critical_speed_m_s": 17.2, "hunting_onset_m_s": 25.97, "linear_critical_speed_m_s": 39.77,
          "saddle_node_upper_m_s": 52.9}
     text = build._differences(n)
-    assert "straight to the flange cycle at 26.0 m/s" in text and "ends at its fold at 52.9 m/s" in text
+    assert "straight to the flange cycle at 26.0 m/s" in text and "is left for the flange cycle above 52.9 m/s" in text
     assert "band of" not in text
     seed_like = dict(n, hunting_onset_m_s=20.9, saddle_node_upper_m_s=24.1, linear_critical_speed_m_s=float("nan"))
     assert "a band of 6.9 m/s" in build._differences(seed_like)

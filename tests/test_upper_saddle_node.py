@@ -88,9 +88,10 @@ def test_no_small_cycle_when_the_centred_run_is_stable():
 
 
 @pytest.mark.slow
-def test_the_small_cycle_of_the_corrected_wagon_ends_at_a_fold():
+def test_the_small_cycle_of_the_corrected_wagon_ends_above_the_linear_critical_speed():
     # The default wagon: the 5 mm perturbation is at rest at 25 m/s and on the flange cycle at 26 m/s;
-    # the small (0.15–0.18 mm) cycle born at the linear critical speed ends at a fold, found from the
+    # the small (0.15–0.18 mm) cycle born at the linear critical speed ends (a torus bifurcation by
+    # continuation, docs/continuation.md; read here as a fold), found from the
     # escape times of runs started on it (measured: 52.91 ± 0.13 m/s, the ramp at 0.05 m/s² jumps at
     # 55.9 m/s; ~1 min on a free core).
     from railhunt.studies.hunting import limit_cycles, linear_stability

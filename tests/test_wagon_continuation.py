@@ -22,6 +22,10 @@ from test_cli_contact import assert_one_line_error, run
     (["--from-hopf"], ["--from-hopf", "--vehicle"]),
     (["--enter-at", "-1"], ["--enter-at"]),
     (["--enter-at", "30", "--vehicle", "cooperrider"], ["--enter-at", "Y25"]),
+    (["--perturb-y", "0"], ["--perturb-y"]),
+    (["--perturb-y", "13"], ["--perturb-y", "contact.y_max"]),
+    (["--perturb-y", "0.1", "--vehicle", "cooperrider"], ["--perturb-y", "Y25"]),
+    (["--stability-tol", "-0.1"], ["--stability-tol"]),
 ])
 def test_continue_bad_options(tmp_path, args, words):
     assert_one_line_error(run("continue", *args, "--out", tmp_path / "x"), *words)
@@ -146,6 +150,45 @@ def test_the_second_fold_is_passed_by_a_jump(wagon):
     assert d(far.u, a.u) > 0.2 * d(b.u, a.u) and d(far.u, b.u) < 4 * d(b.u, a.u)
     assert b.n_unstable == 1 and abs(b.spectrum).max() > 1.1
     assert far.n_unstable == 0 and far.stable
+
+
+def test_the_small_cycle_loses_its_stability_at_a_torus_bifurcation(wagon):
+    # The small (tread) cycle born at the linear critical speed: on the shooting map its
+    # multipliers are resolved to ~5e-4, and a complex pair leaves the unit circle at ~52.4 m/s
+    # (docs/continuation.md, "The small cycle"; the ramp's second saddle node 52.62 ± 0.33 m/s on
+    # this model). Resumed from the orbits at 51.28 and 52.1995 m/s (|μ| = 0.983 and 0.9968 at
+    # ±0.39 and ±0.33 rad), one step of the continuation crosses it: a torus bifurcation between the two orbits, and none of the 31
+    # multipliers of sticking friction states at 1 ± 1e-4 counted as a crossing.
+    from pathlib import Path
+
+    from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
+    from railhunt.studies.wagon_continuation import wagon_shooting
+
+    saved = Branch.load_checkpoint(Path(__file__).parent / "data" / "y25" / "small_cycle_before_the_torus.npz")
+    ex = saved.extra
+    sh = wagon_shooting(wagon, period=ex["period0"], scale=np.array(ex["scale"]), stability_tol=2e-3,
+                        residual_scale=np.array(ex["residual_scale"]), n_steps=ex["n_steps"],
+                        arclength_scale=np.array(ex["arclength_scale"]))
+    a = saved.points[-1]
+    br = continue_periodic_orbits(sh, None, restored=saved, ds_min=0.05, ds_max=20.0, p_min=48.0, p_max=60.0,
+                                  max_points=3, tol=1e-4, measure_every=4, predictor="secant", max_turn_deg=60.0,
+                                  broyden_iter=-1, max_corrector=60, fast_iter=20, slow_iter=40,
+                                  locate_floquet=False, period_scale=ex["period_scale"])
+    assert len(br.points) == 3, br.message
+    b = br.points[2]
+    assert b.parameter > a.parameter + 0.2
+    # a periodic orbit of the map that runs: the residual recomputed by a fresh run
+    assert np.max(np.abs(sh.residual(b.u, b.parameter) / sh.f_scale())) < 1e-4
+
+    def pair(pt):       # the complex pair of largest modulus away from the neutral multipliers
+        mu = pt.spectrum[(np.abs(pt.spectrum - 1) > 1e-3) & (np.abs(pt.spectrum.imag) > 1e-3)]
+        return mu[np.argmax(np.abs(mu))]
+    assert a.stable and abs(pair(a)) < 1.0 and not b.stable and b.n_unstable == 2 and abs(pair(b)) > 1.002
+    assert 0.2 < abs(np.angle(pair(b))) < 0.45
+    assert np.sum(np.abs(np.abs(b.spectrum) - 1) < 1e-3) >= 20          # the sticking friction states
+    kinds = [s.kind for s in br.special]
+    assert kinds == ["torus"], kinds
+    assert a.parameter < br.special[0].parameter < b.parameter
 
 
 @pytest.mark.slow

@@ -815,6 +815,8 @@ def continue_command(
     tol: Optional[float] = typer.Option(None, "--tol", help="Corrector tolerance on the scaled residual (default 1e-4; 2e-3 with the Kelvin–Voigt contact)."),
     settle: float = typer.Option(20.0, "--settle", help="Simulated time before the first orbit [s]."),
     enter_at: Optional[float] = typer.Option(None, "--enter-at", help="Y25: settle the perturbed wagon on its large cycle at this speed [m/s] first and carry its state to --from-speed (below the onset of hunting, ~26 m/s, the perturbed wagon comes to rest)."),
+    perturb_y: Optional[float] = typer.Option(None, "--perturb-y", help="Y25: initial lateral displacement of every wheelset [mm] of the settling run (default 5: the large cycle; 0.1 above the linear critical speed: the small cycle on the tread, whose branch turns at the second fold)."),
+    stability_tol: Optional[float] = typer.Option(None, "--stability-tol", help="Y25: multipliers within this of the unit circle count as on it (default 0.02, the resolution on the large cycle; 2e-3 resolves the small tread cycle's)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
     vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
     from_hopf: bool = typer.Option(False, "--from-hopf", help="With --vehicle: start at the Hopf point of the stationary run (the linear critical speed, searched from --to up to 250 m/s) instead of a settled cycle; --from-speed is then not used."),
@@ -847,9 +849,11 @@ def continue_command(
         raise RailhuntInputError(f"--max-points must be at least 2, got {max_points}")
     if method is not None and method not in ("rk4_split", "rk4"):
         raise RailhuntInputError(f"--method must be rk4_split or rk4, got {method!r}")
-    if enter_at is not None and not cli_vehicle.is_default(vehicle):
-        raise RailhuntInputError("--enter-at is for the Y25 wagon (without --vehicle)")
-    for name, v in (("--dt", dt), ("--ds-max", ds_max), ("--tol", tol), ("--settle", settle), ("--enter-at", enter_at)):
+    for name, v in (("--enter-at", enter_at), ("--perturb-y", perturb_y), ("--stability-tol", stability_tol)):
+        if v is not None and not cli_vehicle.is_default(vehicle):
+            raise RailhuntInputError(f"{name} is for the Y25 wagon (without --vehicle)")
+    for name, v in (("--dt", dt), ("--ds-max", ds_max), ("--tol", tol), ("--settle", settle), ("--enter-at", enter_at),
+                    ("--perturb-y", perturb_y), ("--stability-tol", stability_tol)):
         if v is not None and not (np.isfinite(v) and v > 0):
             raise RailhuntInputError(f"{name} must be a positive number, got {v:g}")
     from railhunt.studies.wagon_continuation import wagon_branch
@@ -857,6 +861,8 @@ def continue_command(
 
     if cli_vehicle.is_default(vehicle):
         p = _parameters(params, settings, contact)
+        wagon_start = {"perturb_y": _perturbation(5.0 if perturb_y is None else perturb_y, p),
+                       "stability_tol": 0.02 if stability_tol is None else stability_tol}
     else:
         model = cli_vehicle.load_model(vehicle, settings, params, contact)
     out = _out_dir(out)
@@ -881,11 +887,12 @@ def continue_command(
             from railhunt.studies.wagon_continuation import wagon_parameter_branch
             br = wagon_parameter_branch(p, parameter=parameter, to_value=to, speed=from_speed, log=log, method=method, dt=dt,
                                         ds_max=ds_max, tol=tol, settle=settle, max_points=max_points,
-                                        checkpoint=out / "checkpoint.npz", progress=progress, enter_speed=enter_at)
+                                        checkpoint=out / "checkpoint.npz", progress=progress, enter_speed=enter_at,
+                                        **wagon_start)
         elif cli_vehicle.is_default(vehicle):
             br = wagon_branch(p, from_speed=from_speed, to_speed=to, method=method, dt=dt, ds_max=ds_max, tol=tol,
                               settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
-                              progress=progress, enter_speed=enter_at)
+                              progress=progress, enter_speed=enter_at, **wagon_start)
         elif parameter is not None:
             from railhunt.studies.vehicle_continuation import vehicle_parameter_branch
             br = vehicle_parameter_branch(model, parameter=parameter, to_value=to, speed=from_speed, log=log, dt=dt,

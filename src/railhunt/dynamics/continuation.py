@@ -623,14 +623,26 @@ def _match(prev, new):
     return track_eigenvalues([prev, new])[1]
 
 
-def _classify(mu_a, mu_b):
-    """Kinds of the unit-circle crossings between two matched multiplier sets: [(kind, j), ...]."""
+def _stability_tol(problem) -> float:
+    """How far outside the unit circle a multiplier of ``problem`` must lie to count as outside."""
+    return float(getattr(problem, "stability_tol", 1e-6))
+
+
+def _classify(mu_a, mu_b, tol: float = 0.0):
+    """Kinds of the unit-circle crossings between two matched multiplier sets: [(kind, j), ...].
+
+    A multiplier crosses when it is outside the circle by more than ``tol`` on one side and not on
+    the other: the crossings are those of the count of unstable multipliers (the problem's
+    ``stability_tol``). Measured on the Y25 wagon's small cycle: 30 multipliers of sticking
+    friction states lie at 1 ± 1e-9, and a test on |μ| − 1 alone took their rounding for ~20
+    branch points along a branch of 30 orbits.
+    """
     out = []
     done = set()
     for j in range(mu_a.size):
         if j in done:
             continue
-        if (abs(mu_a[j]) - 1.0) * (abs(mu_b[j]) - 1.0) < 0:
+        if (abs(mu_a[j]) > 1.0 + tol) != (abs(mu_b[j]) > 1.0 + tol):
             complex_pair = min(abs(mu_a[j].imag), abs(mu_b[j].imag)) > 1e-6 * max(abs(mu_a[j]), 1e-300)
             if complex_pair:
                 kind = "torus"
@@ -731,7 +743,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
     point_data = getattr(problem, "point_data", None)
     n_runs0 = getattr(problem, "n_runs", 0)
     cos_turn = math.cos(math.radians(max_turn_deg))
-    stab_tol = float(getattr(problem, "stability_tol", 1e-6))
+    stab_tol = _stability_tol(problem)
 
     def n_unstable(mu):
         return int(np.sum(np.abs(mu) > 1.0 + stab_tol)) if mu.size else 0
@@ -1015,7 +1027,7 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
             return "hopf"
     if spectrum is None or not (a.spectrum.size and b.spectrum.size):
         return None
-    for kind, j in _classify(a.spectrum, b.spectrum):
+    for kind, j in _classify(a.spectrum, b.spectrum, _stability_tol(problem)):
         if kind == "branch_point" and branch.special and branch.special[-1].kind == "fold" and branch.special[-1].index == k:
             continue        # the multiplier through +1 of the fold itself
         mu_ref = [a.spectrum[j]]
@@ -1033,7 +1045,8 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
 
         fa = a.spectrum[j].real + 1.0 if kind == "period_doubling" else abs(a.spectrum[j]) - 1.0
         fb = b.spectrum[j].real + 1.0 if kind == "period_doubling" else abs(b.spectrum[j]) - 1.0
-        frac = fa / (fa - fb) if fa != fb else 0.5
+        # within [a, b]: a multiplier just inside the tolerance on both sides of 1 counts at b
+        frac = min(1.0, max(0.0, fa / (fa - fb))) if fa != fb else 0.5
         p_est = a.parameter + frac * (b.parameter - a.parameter)
         sp = SpecialPoint(kind, k, float(p_est), b.u.copy(), False, math.nan,
                           complex(a.spectrum[j] + frac * (b.spectrum[j] - a.spectrum[j])),

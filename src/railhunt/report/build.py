@@ -500,12 +500,14 @@ def _differences(n: dict) -> str:
     finite = [v is not None and np.isfinite(v) for v in (ncs, up, onset, lin)]
     if all(finite) and up > onset + 2.0:
         # the corrected wagon: from rest straight to the flange cycle; the small tread cycle is born at
-        # the linear critical speed and ends at its own fold far above (studies/hunting.py)
+        # the linear critical speed and loses its stability far above (studies/hunting.py)
         parts.append(f"The first saddle node is at {ncs:.1f} m/s (seed 17). The perturbed wagon goes from rest "
                      f"straight to the flange cycle at {onset:.1f} m/s, where the seed has a small cycle from 20.9 "
                      f"m/s and the jump to the large one at 24.1 m/s: the seed's jump corresponds to this onset. "
                      f"The small (tread) cycle of this model is born at the linear critical speed {lin:.1f} m/s and "
-                     f"ends at its fold at {up:.1f} m/s (the table's 'second saddle node'). " + causes)
+                     f"is left for the flange cycle above {up:.1f} m/s (the table's 'second saddle node'; by "
+                     f"continuation the cycle loses its stability there at a torus bifurcation and folds higher, "
+                     f"docs/continuation.md). " + causes)
     elif finite[0] and finite[1]:
         parts.append(f"The first saddle node is at {ncs:.1f} m/s (seed 17) and the jump to the large cycle at "
                      f"{up:.1f} m/s (seed ≈ 24): a band of {up - ncs:.1f} m/s where hunting and the centred run "

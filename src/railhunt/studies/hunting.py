@@ -678,10 +678,11 @@ def _fold_from_escapes(escapes: dict, lo: float, hi: float, duration: float, ram
     listed = ", ".join(f"{t:.0f} s at {v:.2f}" for v, t in sorted(escapes.items(), reverse=True))
     return SaddleNodeResult("jump", float(speed), float(unc), v_ramp, ramp, bracket=(float(lo - resolution), float(hi)),
                             evaluations=evals,
-                            message=f"ok: {what} ends at a fold at {speed_pm(speed, unc)}: started on it, the wagon "
+                            message=f"ok: {what} ends at {speed_pm(speed, unc)}: started on it, the wagon "
                                     f"escapes to the large (flange) cycle after {listed} m/s and stays on the small one "
-                                    f"{duration:g} s at {lo:.2f} m/s (bottleneck 1/T² ∝ V − V_fold, "
-                                    f"c = {c:.2g} 1/(s² m/s)); the ramp jumped at {v_ramp:.2f} m/s")
+                                    f"{duration:g} s at {lo:.2f} m/s (read as a fold's bottleneck 1/T² ∝ V − V_fold, "
+                                    f"c = {c:.2g} 1/(s² m/s); on the Y25 the continuation finds a torus bifurcation "
+                                    f"below it instead, docs/continuation.md); the ramp jumped at {v_ramp:.2f} m/s")
 
 
 def _wheel_oscillation(r, last: float = 5.0) -> float:

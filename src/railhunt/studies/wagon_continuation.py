@@ -162,7 +162,7 @@ def residual_scales(scale, jitter, tol: float) -> np.ndarray:
 def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str | None = None,
                    dt: float | None = None, fd: str = "forward", stability_tol: float = 0.02,
                    speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None,
-                   parameter=None, n_steps: int | None = None) -> ShootingProblem:
+                   parameter=None, n_steps: int | None = None, arclength_scale=None) -> ShootingProblem:
     """The shooting problem of the wagon's hunting cycles, parameter the speed V [m/s].
 
     Parameters
@@ -194,6 +194,9 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     n_steps : int, optional
         RK4 steps per period, in place of ceil(period/dt): the same discrete map as an earlier
         problem's (a resumed branch).
+    arclength_scale : ndarray (n_state,), optional
+        Scales of the unknowns in the arclength (default ``residual_scale``); a resumed branch
+        passes those of the run it resumes.
     """
     method, dt = flow_defaults(model, method, dt)
     table = _state_table(model)
@@ -215,6 +218,7 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
                            workers=workers,
                            parameter_name=p_name, parameter_unit=p_unit, observables=body_observables(model),
                            stability_tol=stability_tol, residual_scale=residual_scale,
+                           arclength_scale=arclength_scale,
                            stop_reasons=stop_reasons(model), lstsq_rcond=NEUTRAL_FRICTION_RCOND)
 
 
@@ -296,7 +300,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
                  tol: float | None = None, settle: float = 20.0, checkpoint=None, progress=None, fd: str = "forward",
                  locate: bool = True, predictor: str = "secant", max_turn_deg: float = 60.0,
                  stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1, x0=None,
-                 enter_speed: float | None = None) -> Branch:
+                 enter_speed: float | None = None, perturb_y: float = 0.005) -> Branch:
     """The branch of hunting cycles from the large cycle at ``from_speed`` towards ``to_speed``.
 
     The continuation turns at the folds; it stops when the speed leaves [min, max] of the two
@@ -323,6 +327,11 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
         its scatter (:func:`residual_scales`): Newton stalls at ~1e-2 in the plain scale).
     x0 : ndarray, optional
         Start state of the settling run (e.g. a state on the large cycle at a nearby speed).
+    perturb_y : float
+        Lateral displacement of every wheelset at the start of the settling run [m] (when ``x0``
+        is not given): 5 mm reaches the large (flange) cycle; 1e-4 m, above the linear critical
+        speed, the small cycle on the tread, whose branch turns at the second fold
+        (docs/continuation.md, "The small cycle").
     enter_speed : float, optional
         Settle the perturbed wagon on its large cycle at this speed first [m/s] (``settle`` s) and
         start the settling at ``from_speed`` from its end state: below the onset of hunting (about
@@ -343,9 +352,11 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
         on this map anyway); 0: Newton's method with a fresh Jacobian every iteration; > 0:
         Broyden updates (measured: they stall on the wagon and force tiny steps).
     stability_tol : float
-        Multipliers within this of the unit circle are not resolved (measured: the monodromy
-        matrix of the wagon by finite differences maps the flow direction f onto itself only to
-        ~30 %, and the trivial multiplier comes out 0.98–1.04 depending on the step).
+        Multipliers within this of the unit circle are not resolved (measured on the large cycle:
+        the monodromy matrix of the wagon by finite differences maps the flow direction f onto
+        itself only to ~30 %, and the trivial multiplier comes out 0.98–1.04 depending on the
+        step). On the small tread cycle the multipliers are resolved to ~5e-4 (the trivial one
+        within 4e-4 of 1, forward and central differences within 1e-4 of each other): 2e-3 there.
     """
     for name, v in (("from_speed", from_speed), ("to_speed", to_speed)):
         if not (np.isfinite(v) and v > 0):
@@ -356,7 +367,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
                    ds=ds, ds_max=ds_max, ds_min=ds_min, max_points=max_points, tol=tol, settle=settle,
                    checkpoint=checkpoint, progress=progress, fd=fd, locate=locate, predictor=predictor,
                    max_turn_deg=max_turn_deg, stability_tol=stability_tol, broyden_iter=broyden_iter,
-                   workers=workers, x0=x0, enter_speed=enter_speed)
+                   workers=workers, x0=x0, enter_speed=enter_speed, perturb_y=perturb_y)
 
 
 def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: str, to_value: float,
@@ -395,11 +406,13 @@ def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: 
 def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0, ds_max=20.0, ds_min=0.05,
             max_points=60, tol=None, settle=20.0, checkpoint=None, progress=None, fd="forward", locate=True,
             predictor="secant", max_turn_deg=60.0, stability_tol=0.02, broyden_iter=-1, workers=1, x0=None,
-            enter_speed=None) -> Branch:
+            enter_speed=None, perturb_y=0.005) -> Branch:
     """:func:`wagon_branch` in the speed (``axis`` None) or :func:`wagon_parameter_branch` in the
     :class:`~railhunt.studies.model_parameter.ModelParameter` ``axis``, from p0 towards p1."""
     if enter_speed is not None and not (np.isfinite(enter_speed) and enter_speed > 0):
         raise RailhuntInputError(f"enter_speed must be a positive speed [m/s], got {enter_speed!r}")
+    if not (np.isfinite(perturb_y) and perturb_y > 0):
+        raise RailhuntInputError(f"perturb_y must be a positive displacement [m], got {perturb_y!r}")
     params = params if params is not None else (model.params if model is not None else load_parameters())
     model = model or WagonModel(params)
     method, dt = flow_defaults(model, method, dt)
@@ -408,7 +421,8 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
     signature = json.dumps({"params": to_dict(params), "from": p0, "to": p1, "method": method,
                             "dt": dt, "tol": tol, "fd": fd, "settle": settle,
                             "x0": None if x0 is None else np.asarray(x0, float).tolist(),
-                            "enter_speed": enter_speed, **where}, sort_keys=True)
+                            "enter_speed": enter_speed, "perturb_y": perturb_y,
+                            "stability_tol": stability_tol, **where}, sort_keys=True)
     restored = Branch.load_checkpoint(checkpoint, signature) if checkpoint else None
     name, unit = ("speed", "m/s") if axis is None else (axis.name, axis.name_unit)
     if restored is not None and restored.points and "scale" in restored.extra:
@@ -417,14 +431,17 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
         sh = wagon_shooting(model, period=restored.extra["period0"], scale=np.array(restored.extra["scale"]),
                             method=method, dt=dt, fd=fd, stability_tol=stability_tol, workers=workers,
                             residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])),
-                            parameter=axis, n_steps=restored.extra.get("n_steps"))
+                            parameter=axis, n_steps=restored.extra.get("n_steps"),
+                            arclength_scale=restored.extra.get("arclength_scale"))
         orbit, extra = None, restored.extra
     else:
         restored = None
         if enter_speed is not None and x0 is None:
-            x0 = _settle(model, enter_speed, settle, method, dt, what="enter the large cycle").states[-1]
+            x0 = _settle(model, enter_speed, settle, method, dt, perturb_y=perturb_y,
+                         what="enter the large cycle").states[-1]
         start = wagon_start_orbit(model, speed, settle=settle, method=method, dt=dt, fd=fd, tol=tol,
-                                  max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0)
+                                  max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0,
+                                  perturb_y=perturb_y)
         if start.orbit.status != "ok":
             return Branch(status="failed", message=f"failed: the start orbit at {speed:g} m/s did not converge "
                                                    f"(guess residual {start.guess_residual:.3g}): {start.orbit.message}",
@@ -437,7 +454,12 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
             orbit = replace(orbit, parameter=axis.start)
         extra = {"scale": sh.scale.tolist(), "residual_scale": sh.residual_scale.tolist(),
                  "period0": start.period_guess, "settle": start.settle_message,
-                 "guess_residual": start.guess_residual, "n_steps": sh.n_steps, **where}
+                 "guess_residual": start.guess_residual, "n_steps": sh.n_steps,
+                 # the start orbit's problem measures the arclength in the state scales (its residual
+                 # scales come after it is built), a parameter branch's in the residual scales: a
+                 # resumed branch keeps its own (before, it took the residual scales, and the first
+                 # step of a resumed small-cycle branch derailed where the run it resumed did not)
+                 "arclength_scale": sh.arclength_scale.tolist(), **where}
     br = continue_periodic_orbits(sh, orbit, checkpoint=checkpoint, signature=signature, restored=restored,
                                   extra=extra, direction=1 if p1 > p0 else -1, ds=ds, ds_max=ds_max,
                                   ds_min=ds_min, p_min=min(p0, p1), p_max=max(p0, p1),
