@@ -1,5 +1,6 @@
 """The report page: every figure loads, partial reports speak only of what they computed, the header
 says what produced it (issue 8, items 2 and 9 and the report header)."""
+import math
 import re
 import subprocess
 
@@ -144,19 +145,27 @@ def test_timing_claims_agree():
     assert not re.search(r"\d+ minutes", help_text)
 
 
-def test_branch_section_reports_the_fold_against_the_reference():
-    # the subcritical Hopf normal form r' = μr + r³ − r⁵ has its fold of cycles at μ = −1/4 (closed
-    # form); the section gives it with its difference to a reference and the stop reason
+def _snlc_branch(max_points):
+    """The subcritical Hopf normal form r' = μr + r³ − r⁵ followed down from its stable cycle at
+    μ = −0.1 (fold of cycles at μ = −1/4)."""
     from railhunt.dynamics.continuation import continue_periodic_orbits
     from railhunt.dynamics.periodic import ShootingProblem, coordinate_section, find_periodic_orbit
     from railhunt.dynamics.systems import hopf_snlc_rhs
     from railhunt.dynamics.systems_periodic import hopf_snlc_jac
-    from railhunt.report.branch import branch_section
 
     pb = ShootingProblem(hopf_snlc_rhs, lambda mu: (mu, 0.0, 0.0, 1.0), 2, coordinate_section(2, 1, 0.0),
                          n_steps=1000, jac=hopf_snlc_jac, parameter_name="speed", parameter_unit="m/s")
     orb = find_periodic_orbit(pb, np.array([0.95, 0.0]), 6.0, -0.1)
-    br = continue_periodic_orbits(pb, orb, direction=-1, ds=0.05, ds_max=0.1, p_min=-0.3, p_max=0.05, max_points=80)
+    return continue_periodic_orbits(pb, orb, direction=-1, ds=0.05, ds_max=0.1, p_min=-0.3, p_max=0.05,
+                                    max_points=max_points)
+
+
+def test_branch_section_reports_the_fold_against_the_reference():
+    # the subcritical Hopf normal form r' = μr + r³ − r⁵ has its fold of cycles at μ = −1/4 (closed
+    # form); the section gives it with its difference to a reference and the stop reason
+    from railhunt.report.branch import branch_section
+
+    br = _snlc_branch(80)
     sec = branch_section(br, start="the stable cycle at μ = −0.1", reference=(-0.2, "a made-up reference"))
     n = sec["numbers"]
     assert n["lowest_fold_m_s"] == pytest.approx(-0.25, abs=1e-6)
@@ -167,6 +176,45 @@ def test_branch_section_reports_the_fold_against_the_reference():
     kinds = [row[0] for row in sec["tables"][-1][1]]
     assert "fold" in kinds and "hopf" in kinds
     # a branch cut short before its fold says so, with where it stopped
-    short = continue_periodic_orbits(pb, orb, direction=-1, ds=0.05, ds_max=0.1, p_min=-0.3, p_max=0.05, max_points=3)
+    short = _snlc_branch(3)
     sec = branch_section(short, start="the stable cycle", reference=(-0.2, "a made-up reference"))
     assert "has no fold" in " ".join(sec["text"]) and len(sec["tables"][0][1]) == 3
+
+
+def test_stability_loss_section_gives_the_first_bifurcation_against_the_reference():
+    # floquet_test_rhs has the multipliers e^((μ − μ_ns)T ± iνT) in closed form: a torus
+    # bifurcation at μ_ns with the angle νT; the section gives it as where the branch first loses
+    # its stability, with its difference to a reference (the small cycle's beside the second
+    # saddle node in the report)
+    from railhunt.dynamics.continuation import continue_periodic_orbits
+    from railhunt.dynamics.periodic import ShootingProblem, coordinate_section, find_periodic_orbit
+    from railhunt.dynamics.systems_periodic import floquet_test_rhs
+    from railhunt.report.branch import stability_loss_section
+
+    mu_pd, mu_ns, nu, omega = 1.2, 0.6, 0.3, 1.0
+    pb = ShootingProblem(floquet_test_rhs, lambda mu: (mu, mu_pd, mu_ns, nu, omega), 6, coordinate_section(6, 1, 0.0),
+                         n_steps=1000, fd="central", parameter_name="speed", parameter_unit="m/s")
+    orb = find_periodic_orbit(pb, np.array([1.0, 0.01, 0.0, 0.0, 0.0, 0.0]), 6.0, 0.0)
+    br = continue_periodic_orbits(pb, orb, direction=1, ds=0.05, ds_max=0.3, p_min=-0.1, p_max=1.0, max_points=60)
+    sec = stability_loss_section(br, start="the stable cycle at 0", reference=(0.7, 0.05, "a made-up reference"))
+    n = sec["numbers"]
+    assert n["stability_lost_by"] == "torus" and n["stability_lost_m_s"] == pytest.approx(mu_ns, abs=1e-6)
+    text = " ".join(sec["text"])
+    angle = math.degrees(nu * 2 * math.pi / omega)
+    assert f"It loses its stability at 0.60 m/s: a complex pair through the unit circle at ±{angle:.0f}° (located)" in text
+    assert "a made-up reference: 0.70 ± 0.05 m/s (-0.10 m/s)" in text and n["folds_m_s"] == []
+    # a branch that stays stable says so
+    short = continue_periodic_orbits(pb, orb, direction=1, ds=0.05, ds_max=0.1, p_min=-0.1, p_max=1.0, max_points=3)
+    assert "keeps its stability" in " ".join(stability_loss_section(short, start="the stable cycle")["text"])
+
+
+def test_stability_loss_at_a_saddle_node_of_cycles():
+    # r' = μr + r³ − r⁵: the stable cycle followed down loses its stability at the fold μ = −1/4,
+    # a saddle node (a multiplier through +1), which the section does not call a mere turn
+    from railhunt.report.branch import stability_loss_section
+
+    sec = stability_loss_section(_snlc_branch(80), start="the stable cycle at μ = −0.1")
+    assert sec["numbers"]["stability_lost_by"] == "fold"
+    assert sec["numbers"]["stability_lost_m_s"] == pytest.approx(-0.25, abs=1e-6)
+    text = " ".join(sec["text"])
+    assert "Folds of the branch: -0.250 m/s." in text and "not a saddle node" not in text

@@ -55,6 +55,11 @@ from railhunt.dynamics.periodic import LSTSQ_RCOND
 __all__ = ["BranchPoint", "SpecialPoint", "Branch", "continue_branch", "PeriodicBranchProblem",
            "continue_periodic_orbits", "locate_fold"]
 
+#: Largest test function (|μ| − 1 or Re μ + 1) at which regula falsi counts a period doubling or a
+#: torus as located; above it the function jumped between multipliers and the estimate
+#: interpolated between the two points is kept.
+LOCATE_FLOQUET_TOL = 1e-3
+
 
 @dataclass
 class BranchPoint:
@@ -628,6 +633,15 @@ def _stability_tol(problem) -> float:
     return float(getattr(problem, "stability_tol", 1e-6))
 
 
+def _same_kind(mu, kind: str) -> np.ndarray:
+    """Which multipliers could be the one of a crossing of this kind: complex for a torus, real
+    and negative for a period doubling, real and positive for a branch point."""
+    real = np.abs(mu.imag) <= 1e-6 * np.maximum(np.abs(mu), 1e-300)
+    if kind == "torus":
+        return ~real
+    return real & ((mu.real < 0) if kind == "period_doubling" else (mu.real > 0))
+
+
 def _classify(mu_a, mu_b, tol: float = 0.0):
     """Kinds of the unit-circle crossings between two matched multiplier sets: [(kind, j), ...].
 
@@ -1038,7 +1052,13 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
                 return math.nan
             lin, _, _ = sc.linearize(cor.z)
             mu = spectrum(lin)
-            jj = int(np.argmin(np.abs(mu - mu_ref[0])))
+            # the nearest multiplier of the same kind: over a step a fast-growing pair moves farther
+            # than it lies from a real one (measured on floquet_test_rhs: 0.30 ∠ 108° at one point,
+            # 1.45 ∠ 108° at the next, and the nearest to the first a real −0.03)
+            same = _same_kind(mu, kind)
+            if not np.any(same):
+                return math.nan
+            jj = int(np.flatnonzero(same)[np.argmin(np.abs(mu[same] - mu_ref[0]))])
             mu_ref[0] = mu[jj]
             psi.last = (cor.z, mu[jj], cor.residual)
             return float(mu[jj].real + 1.0) if kind == "period_doubling" else float(abs(mu[jj]) - 1.0)
@@ -1054,7 +1074,8 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
         if locate and locate_floquet and fa * fb < 0:
             psi.last = None
             sigma, val, ok = _illinois(psi, 0.0, fa, ds_k, fb, xtol=1e-10 * max(1.0, ds_k), max_iter=16)
-            if ok and psi.last is not None:
+            # a test function that jumps (another multiplier taken up) brackets no root
+            if ok and psi.last is not None and abs(val) <= LOCATE_FLOQUET_TOL:
                 zz, mu_c, res = psi.last
                 u_c, p_c = sc.up(zz)
                 sp = SpecialPoint(kind, k, p_c, u_c, True, res, complex(mu_c),

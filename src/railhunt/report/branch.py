@@ -105,3 +105,61 @@ def branch_section(br, *, start: str, reference=None, note: str = "") -> dict:
                 if symmetric else " On this map the trivial multiplier sits at 1 only within the error of its "
                 "finite differences, so these points are not confirmed."))
     return {"text": text, "tables": tables, "numbers": numbers, "figure": bool(pts)}
+
+
+def stability_loss_section(br, *, start: str, reference=None) -> dict:
+    """Paragraph and numbers of a branch followed from a stable cycle: where it first loses its
+    stability (the first torus, period doubling, branch point or fold), beside a simulation's
+    estimate of where the cycle stops being an attractor, and its folds.
+
+    Parameters
+    ----------
+    br : Branch
+    start : str
+        Where the branch started.
+    reference : (float, float, str), optional
+        The simulation's estimate [m/s], its uncertainty [m/s] and where it comes from.
+
+    Returns
+    -------
+    dict
+        ``text`` (markdown paragraphs), ``numbers`` and ``figure`` (the branch has points to draw).
+    """
+    pts = br.points
+    v = br.parameter if pts else np.array([math.nan])
+    # the first special point between a stable orbit and an unstable one
+    k_loss = next((k for k in range(len(pts) - 1) if pts[k].stable and not pts[k + 1].stable), None)
+    losses = [s for s in br.special if s.index == k_loss
+              and s.kind in ("torus", "period_doubling", "branch_point", "fold")]
+    first = losses[0] if losses else None
+    fold_points = [s for s in br.special if s.kind == "fold"]
+    folds = [s.parameter for s in fold_points]
+
+    def saddle_node(s):         # a real multiplier through +1: the count of unstable ones changes
+        return s.index + 1 < len(pts) and pts[s.index].n_unstable != pts[s.index + 1].n_unstable
+    numbers = {"status": br.status, "message": br.message, "orbits": len(pts),
+               "speed_min_m_s": float(np.min(v)), "speed_max_m_s": float(np.max(v)),
+               "stability_lost_m_s": first.parameter if first else None, "stability_lost_by": first.kind if first else None,
+               "folds_m_s": folds, "wall_s": float(br.wall_s), "runs": int(br.n_runs)}
+    text = [f"From {start}: {len(pts)} orbits from {np.min(v):.2f} to {np.max(v):.2f} m/s in {br.wall_s:.0f} s "
+            f"({br.n_runs} runs of the map{_map_step(br)})."]
+    if first is None and k_loss is None:
+        text.append("The branch keeps its stability over that range.")
+    elif first is None:
+        text.append(f"It loses its stability between {pts[k_loss].parameter:.2f} and {pts[k_loss + 1].parameter:.2f} m/s.")
+    else:
+        mu = complex(first.multiplier)
+        text.append(f"It loses its stability at {first.parameter:.2f} m/s: {_KIND_NOTE[first.kind]}"
+                    + (f" at ±{abs(math.degrees(math.atan2(mu.imag, mu.real))):.0f}°" if first.kind == "torus" else "")
+                    + f" ({'located' if first.located else 'interpolated between two orbits'}).")
+        if reference is not None and np.isfinite(reference[0]):
+            ref, unc, src = reference
+            numbers["reference_m_s"] = float(ref)
+            text.append(f"Beside it, {src}: {ref:.2f} ± {unc:.2f} m/s ({first.parameter - ref:+.2f} m/s).")
+    if folds:
+        text.append("Folds of the branch: " + ", ".join(
+            f"{f.parameter:.3f}" + ("" if saddle_node(f) else " (no multiplier through +1: a turn within a family "
+                                                              "of orbits, not a saddle node)")
+            for f in fold_points) + " m/s.")
+    text.append(f"{'Continuation' if br.status == 'ok' else 'It stopped'}: {plain(br.message)}.")
+    return {"text": text, "numbers": numbers, "figure": bool(pts)}

@@ -260,6 +260,32 @@ class _Builder:
             write_netcdf_atomic(br.to_xarray(), self.data / "branch.nc")
             self.fig(s, br.plot(), "branch.png", "Branch of cycles by continuation: amplitude against speed, stable "
                                                  "solid, unstable dashed, folds marked")
+        if not self.quick:
+            self._small_cycle(s, hc)
+
+    def _small_cycle(self, s: Section, hc):
+        """The small tread cycle's branch from 48 m/s up, where it loses its stability beside the second
+        saddle node (docs/continuation.md, "The small cycle")."""
+        from railhunt.fileio import write_netcdf_atomic
+        from railhunt.report.branch import stability_loss_section
+        from railhunt.studies.wagon_continuation import wagon_branch
+
+        v0 = 48.0
+        br = wagon_branch(model=hc, from_speed=v0, to_speed=60.0, perturb_y=1e-4, settle=60.0, stability_tol=2e-3,
+                          max_points=32, checkpoint=self.data / "small_cycle_checkpoint.npz",
+                          progress=lambda d: self.progress(f"small cycle: {d['parameter']:.2f} m/s, {d['points']} orbits"))
+        up, unc = self.numbers.get("saddle_node_upper_m_s"), self.numbers.get("saddle_node_upper_uncertainty_m_s")
+        ref = ((up, unc, "the second saddle node of section Critical speeds (escape times of runs started on the "
+                         "cycle, read as a fold; the default Kelvin–Voigt wagon)")
+               if up is not None and unc is not None and np.isfinite(up) else None)
+        sec = stability_loss_section(br, start=f"the small cycle on the tread, settled at {v0:g} m/s from a 0.1 mm "
+                                                f"perturbation (60 s; multipliers resolved to 2e-3)", reference=ref)
+        self.numbers["small_cycle_branch"] = sec["numbers"]
+        s.text.append("**The small cycle.** " + " ".join(sec["text"]))
+        if sec["figure"]:
+            write_netcdf_atomic(br.to_xarray(), self.data / "small_cycle_branch.nc")
+            self.fig(s, br.plot(), "small_cycle_branch.png", "Branch of the small tread cycle: amplitude against "
+                                                             "speed, stable solid, unstable dashed")
 
     def chaos(self, s: Section):
         from railhunt.studies import wagon_chaos
@@ -506,7 +532,7 @@ def _differences(n: dict) -> str:
                      f"m/s and the jump to the large one at 24.1 m/s: the seed's jump corresponds to this onset. "
                      f"The small (tread) cycle of this model is born at the linear critical speed {lin:.1f} m/s and "
                      f"is left for the flange cycle above {up:.1f} m/s (the table's 'second saddle node'; by "
-                     f"continuation the cycle loses its stability there at a torus bifurcation and folds higher, "
+                     f"continuation the cycle loses its stability at a torus bifurcation below it, "
                      f"docs/continuation.md). " + causes)
     elif finite[0] and finite[1]:
         parts.append(f"The first saddle node is at {ncs:.1f} m/s (seed 17) and the jump to the large cycle at "
