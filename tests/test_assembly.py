@@ -133,8 +133,16 @@ def test_limit_cycle_amplitudes_agree():
 
 
 def test_centred_symmetric_vehicle_stays_exactly_centred():
-    for form in ("rigid", "elastic"):
+    # The rigid kernel's left and right terms cancel exactly at any symmetric state (measured: at 20
+    # of 20 states x·(1 + k·1e-13)). The elastic kernel's cancel to rounding only: at 18 of those 20
+    # states its wheelsets' lateral accelerations are ~2e-17 m/s², the plain-Python kernel's too,
+    # and on 2026-12-21 (numpy 2.4.6, numba 0.68.1, the kernel unchanged) at the static equilibrium
+    # as well, where they had been exactly 0 before. Which of its sums is not symmetric is not
+    # found. A physical asymmetry of 1 N on a wheelset gives 7e-4 m/s².
+    lateral = [L.N_DOF + L.ws(i, 1) for i in range(4)] + [L.N_DOF + L.bogie(b, c) for b in range(2) for c in (0, 2, 3)]
+    for form, bound in (("rigid", 0.0), ("elastic", 1e-12)):
         m = WagonModel(formulation=form)
-        d = m.rhs(0.0, m.static_equilibrium(), 40.0)
-        lateral = [L.N_DOF + L.ws(i, 1) for i in range(4)] + [L.N_DOF + L.bogie(b, c) for b in range(2) for c in (0, 2, 3)]
-        assert np.all(d[lateral] == 0.0)
+        x = m.static_equilibrium()
+        for k in (0, 3, 7):
+            d = m.rhs(0.0, x * (1 + 1e-13 * k), 40.0)       # symmetric: lateral, roll and yaw stay 0
+            assert np.all(np.abs(d[lateral]) <= bound), (form, k, d[lateral])
