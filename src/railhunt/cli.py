@@ -815,7 +815,7 @@ def continue_command(
     tol: Optional[float] = typer.Option(None, "--tol", help="Corrector tolerance on the scaled residual (default 1e-4; 2e-3 with the Kelvin–Voigt contact)."),
     settle: float = typer.Option(20.0, "--settle", help="Simulated time before the first orbit [s]."),
     enter_at: Optional[float] = typer.Option(None, "--enter-at", help="Y25: settle the perturbed wagon on its large cycle at this speed [m/s] first and carry its state to --from-speed (below the onset of hunting, ~26 m/s, the perturbed wagon comes to rest)."),
-    perturb_y: Optional[float] = typer.Option(None, "--perturb-y", help="Y25: initial lateral displacement of every wheelset [mm] of the settling run (default 5: the large cycle; 0.1 above the linear critical speed: the small cycle on the tread, whose branch turns at the second fold)."),
+    perturb_y: Optional[float] = typer.Option(None, "--perturb-y", help="Y25: initial lateral displacement of every wheelset [mm] of the settling run (default 5: the large cycle; 0.1 above the linear critical speed, with --settle 60: the small cycle on the tread, which loses its stability at a torus bifurcation near the second saddle node)."),
     stability_tol: Optional[float] = typer.Option(None, "--stability-tol", help="Y25: multipliers within this of the unit circle count as on it (default 0.02, the resolution on the large cycle; 2e-3 resolves the small tread cycle's)."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
     vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),

@@ -330,8 +330,8 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
     perturb_y : float
         Lateral displacement of every wheelset at the start of the settling run [m] (when ``x0``
         is not given): 5 mm reaches the large (flange) cycle; 1e-4 m, above the linear critical
-        speed, the small cycle on the tread, whose branch turns at the second fold
-        (docs/continuation.md, "The small cycle").
+        speed (with ``settle`` 60 s), the small cycle on the tread, which loses its stability at a
+        torus bifurcation near the second saddle node (docs/continuation.md, "The small cycle").
     enter_speed : float, optional
         Settle the perturbed wagon on its large cycle at this speed first [m/s] (``settle`` s) and
         start the settling at ``from_speed`` from its end state: below the onset of hunting (about
