@@ -127,16 +127,15 @@ def test_the_second_fold_is_passed_by_a_jump(wagon):
     from pathlib import Path
 
     from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
-    from railhunt.studies.wagon_continuation import wagon_shooting
+    from railhunt.studies.wagon_continuation import corrector_settings, resumed_shooting
 
     saved = Branch.load_checkpoint(Path(__file__).parent / "data" / "y25" / "orbits_before_the_second_fold.npz")
     ex = saved.extra
-    sh = wagon_shooting(wagon, period=ex["period0"], scale=np.array(ex["scale"]),
-                        residual_scale=np.array(ex["residual_scale"]), n_steps=ex["n_steps"])
+    sh = resumed_shooting(wagon, ex)
     a, b = saved.points
     br = continue_periodic_orbits(sh, None, restored=saved, ds_min=0.05, ds_max=20.0, p_min=15.0, p_max=20.0,
                                   max_points=3, tol=1e-4, measure_every=4, predictor="secant", max_turn_deg=60.0,
-                                  broyden_iter=-1, max_corrector=60, fast_iter=20, slow_iter=40, locate=False,
+                                  **corrector_settings(), locate=False,
                                   locate_floquet=False, period_scale=ex["period_scale"])
     assert len(br.points) == 3, br.message
     (fold,) = br.folds()
@@ -162,18 +161,16 @@ def test_the_small_cycle_loses_its_stability_at_a_torus_bifurcation(wagon):
     from pathlib import Path
 
     from railhunt.dynamics.continuation import Branch, continue_periodic_orbits
-    from railhunt.studies.wagon_continuation import wagon_shooting
+    from railhunt.studies.wagon_continuation import SMALL_CYCLE_START, corrector_settings, resumed_shooting
 
     saved = Branch.load_checkpoint(Path(__file__).parent / "data" / "y25" / "small_cycle_before_the_torus.npz")
     ex = saved.extra
-    sh = wagon_shooting(wagon, period=ex["period0"], scale=np.array(ex["scale"]), stability_tol=2e-3,
-                        residual_scale=np.array(ex["residual_scale"]), n_steps=ex["n_steps"],
-                        arclength_scale=np.array(ex["arclength_scale"]))
+    # the problem as a resumed branch rebuilds it, with the arclength scales of the run it resumes
+    sh = resumed_shooting(wagon, ex, stability_tol=SMALL_CYCLE_START["stability_tol"])
     a = saved.points[-1]
     br = continue_periodic_orbits(sh, None, restored=saved, ds_min=0.05, ds_max=20.0, p_min=48.0, p_max=60.0,
                                   max_points=3, tol=1e-4, measure_every=4, predictor="secant", max_turn_deg=60.0,
-                                  broyden_iter=-1, max_corrector=60, fast_iter=20, slow_iter=40,
-                                  locate_floquet=False, period_scale=ex["period_scale"])
+                                  **corrector_settings(), locate_floquet=False, period_scale=ex["period_scale"])
     assert len(br.points) == 3, br.message
     b = br.points[2]
     assert b.parameter > a.parameter + 0.2

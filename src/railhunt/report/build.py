@@ -271,18 +271,19 @@ class _Builder:
         saddle node (docs/continuation.md, "The small cycle")."""
         from railhunt.fileio import write_netcdf_atomic
         from railhunt.report.branch import stability_loss_section
-        from railhunt.studies.wagon_continuation import wagon_branch
+        from railhunt.studies.wagon_continuation import SMALL_CYCLE_START, wagon_branch
 
         v0 = 48.0
-        br = wagon_branch(model=hc, from_speed=v0, to_speed=60.0, perturb_y=1e-4, settle=60.0, stability_tol=2e-3,
-                          max_points=32, checkpoint=self.data / "small_cycle_checkpoint.npz",
+        br = wagon_branch(model=hc, from_speed=v0, to_speed=60.0, **SMALL_CYCLE_START, max_points=32, checkpoint=self.data / "small_cycle_checkpoint.npz",
                           progress=lambda d: self.progress(f"small cycle: {d['parameter']:.2f} m/s, {d['points']} orbits"))
         up, unc = self.numbers.get("saddle_node_upper_m_s"), self.numbers.get("saddle_node_upper_uncertainty_m_s")
         ref = ((up, unc, "the second saddle node of section Critical speeds (escape times of runs started on the "
                          "cycle, read as a fold; the default Kelvin–Voigt wagon)")
                if up is not None and unc is not None and np.isfinite(up) else None)
-        sec = stability_loss_section(br, start=f"the small cycle on the tread, settled at {v0:g} m/s from a 0.1 mm "
-                                                f"perturbation (60 s; multipliers resolved to 2e-3)", reference=ref)
+        st = SMALL_CYCLE_START
+        sec = stability_loss_section(br, start=f"the small cycle on the tread, settled at {v0:g} m/s from a "
+                                                f"{1e3 * st['perturb_y']:g} mm perturbation ({st['settle']:g} s; "
+                                                f"multipliers resolved to {st['stability_tol']:g})", reference=ref)
         self.numbers["small_cycle_branch"] = sec["numbers"]
         s.text.append("**The small cycle.** " + " ".join(sec["text"]))
         if sec["figure"]:

@@ -51,8 +51,9 @@ from railhunt.vehicle import layout as L
 from railhunt.vehicle.parameters import WagonParameters, load_parameters, to_dict
 from railhunt.vehicle.wagon import WagonModel
 
-__all__ = ["CONTINUATION_CONTACT", "continuation_wagon", "wagon_start", "body_observables", "wagon_shooting", "wagon_start_orbit",
-           "wagon_branch", "wagon_parameter_branch", "WAGON_SECTION_STATE"]
+__all__ = ["CONTINUATION_CONTACT", "SMALL_CYCLE_START", "continuation_wagon", "wagon_start", "body_observables",
+           "wagon_shooting", "resumed_shooting", "corrector_settings", "wagon_start_orbit", "wagon_branch",
+           "wagon_parameter_branch", "WAGON_SECTION_STATE"]
 
 #: The phase condition: this state through zero, upwards — bogie 1 crossing the track centre.
 #: Not its lateral velocity through zero (the extreme of the motion): there the leading wheels are
@@ -77,6 +78,13 @@ TOL_DEFAULTS = {"rigid": 1e-4, "hunt_crossley": 1e-4, "kelvin_voigt": 2e-3}
 #: The parameter change under which the wagon's branch of cycles is computed by the report and the
 #: benchmark (the default parameters keep the Kelvin–Voigt contact of the published numbers).
 CONTINUATION_CONTACT = {"contact.normal_damping_law": "hunt_crossley"}
+
+#: The start of the small (tread) cycle's branch, above the linear critical speed
+#: (docs/continuation.md, "The small cycle"): a 0.1 mm perturbation, 60 s of settling (after 20 s
+#: its section states still scatter up to 600 times more than on the cycle) and multipliers
+#: resolved to 2e-3 (measured: the trivial one within 4e-4 of 1, forward and central differences
+#: within 1e-4). Keywords of :func:`wagon_branch`.
+SMALL_CYCLE_START = {"perturb_y": 1e-4, "settle": 60.0, "stability_tol": 2e-3}
 
 #: Standard deviations of a state's return jitter on the settled motion that its residual may keep
 #: (:func:`residual_scales`).
@@ -220,6 +228,27 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
                            stability_tol=stability_tol, residual_scale=residual_scale,
                            arclength_scale=arclength_scale,
                            stop_reasons=stop_reasons(model), lstsq_rcond=NEUTRAL_FRICTION_RCOND)
+
+
+def resumed_shooting(model: WagonModel, extra: dict, *, method: str | None = None, dt: float | None = None,
+                     fd: str = "forward", stability_tol: float = 0.02, workers: int = 1,
+                     parameter=None) -> ShootingProblem:
+    """The shooting problem of a checkpointed wagon branch, rebuilt from the branch's ``extra``:
+    the same discrete map (its RK4 steps per period), state, residual and arclength scales.
+    Other arguments as :func:`wagon_shooting`."""
+    return wagon_shooting(model, period=extra["period0"], scale=np.array(extra["scale"]), method=method, dt=dt,
+                          fd=fd, stability_tol=stability_tol, workers=workers,
+                          residual_scale=np.array(extra.get("residual_scale", extra["scale"])), parameter=parameter,
+                          n_steps=extra.get("n_steps"), arclength_scale=extra.get("arclength_scale"))
+
+
+def corrector_settings(broyden_iter: int = -1) -> dict:
+    """The wagon branches' corrector: the chord method (``broyden_iter`` −1, many cheap iterations)
+    or Newton/Broyden (few costly ones), with the iteration counts that grow or shrink the step
+    (keywords of :func:`~railhunt.dynamics.continuation.continue_branch`)."""
+    chord = broyden_iter < 0
+    return {"broyden_iter": broyden_iter, "max_corrector": 60 if chord else 12, "fast_iter": 20 if chord else 6,
+            "slow_iter": 40 if chord else 10}
 
 
 def _settle(model: WagonModel, speed: float, settle: float, method: str, dt: float, *, perturb_y: float = 0.005,
@@ -428,11 +457,8 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
     if restored is not None and restored.points and "scale" in restored.extra:
         # resume: the problem is rebuilt from what the checkpoint kept, without settling again
         # the same discrete map as before the interruption: its number of steps, not one from period0
-        sh = wagon_shooting(model, period=restored.extra["period0"], scale=np.array(restored.extra["scale"]),
-                            method=method, dt=dt, fd=fd, stability_tol=stability_tol, workers=workers,
-                            residual_scale=np.array(restored.extra.get("residual_scale", restored.extra["scale"])),
-                            parameter=axis, n_steps=restored.extra.get("n_steps"),
-                            arclength_scale=restored.extra.get("arclength_scale"))
+        sh = resumed_shooting(model, restored.extra, method=method, dt=dt, fd=fd, stability_tol=stability_tol,
+                              workers=workers, parameter=axis)
         orbit, extra = None, restored.extra
     else:
         restored = None
@@ -465,8 +491,7 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
                                   ds_min=ds_min, p_min=min(p0, p1), p_max=max(p0, p1),
                                   max_points=max_points, tol=tol, progress=progress, locate=locate,
                                   measure_every=4, predictor=predictor, max_turn_deg=max_turn_deg,
-                                  broyden_iter=broyden_iter, max_corrector=60 if broyden_iter < 0 else 12,
-                                  fast_iter=20 if broyden_iter < 0 else 6, slow_iter=40 if broyden_iter < 0 else 10,
+                                  **corrector_settings(broyden_iter),
                                   locate_floquet=False)
     if br.status != "ok" and default_tolerance_key(model) == "kelvin_voigt":
         br.message += ("; with the Kelvin–Voigt contact the force jump at wheel landing leaves the shooting map "
