@@ -19,13 +19,15 @@ $(STAMP): $(BIN)/python pyproject.toml
 run: $(STAMP)
 	$(BIN)/railhunt critical-speed --out $(OUT)/critical-speed
 
-## make test: the default test suite (slow tests excluded)
+## make test: the default test suite (slow tests excluded), on every core (pytest-xdist; WORKERS=0 runs
+## it in this process, in file order)
+WORKERS ?= auto
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(WORKERS) --dist worksteal
 
 ## make test-slow: only the long runs
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow -n $(WORKERS) --dist worksteal
 
 ## make report-check [REPORT=DIR]: check a report's page: every figure is a file beside it, and (where
 ## Chromium is installed) headless Chromium loads every image; writes DIR/report.png, a screenshot.
