@@ -344,6 +344,39 @@ def test_threaded_columns_give_the_same_linearisation():
     assert np.array_equal(a.f_u, b.f_u) and np.array_equal(a.f_p, b.f_p)
 
 
+def test_the_threaded_flow_releases_the_gil():
+    # the columns' kernel once loaded its GIL-holding twin's compilation from numba's cache (both
+    # under one name), and the threads ran one at a time: while it runs in a thread, this thread
+    # must go on running Python
+    import threading
+    import time
+
+    from railhunt.dynamics.periodic import flow_end_states, flow_end_states_nogil, no_start
+    from railhunt.solver.rk4 import no_check, plain_hook
+
+    def run(n_steps, box=None, kernel=flow_end_states_nogil):
+        x0s, out, status = np.array([[2.0, 0.0]]), np.empty((1, 2)), np.zeros(1, dtype=np.int64)
+        t0 = time.perf_counter()
+        # args (μ, 0): a signature of this test's own, compiled by the GIL-holding kernel first
+        kernel(van_der_pol_rhs, plain_hook, no_start, no_check, x0s, 1e3, n_steps, (1.0, 0), out, status)
+        if box is not None:
+            box.extend([t0, time.perf_counter()])
+
+    run(10, kernel=flow_end_states)
+    run(10)                                                    # compiled (or loaded) before the clock runs
+    span, stamps = [], []
+    worker = threading.Thread(target=run, args=(4_000_000, span))
+    worker.start()
+    while worker.is_alive():
+        stamps.append(time.perf_counter())
+    worker.join()
+    t0, t1 = span
+    inside = np.array([s for s in stamps if t0 < s < t1])
+    assert t1 - t0 > 0.05, "the kernel's run is too short to tell"
+    assert inside.size > 100, f"this thread ran {inside.size} times during the kernel's {t1 - t0:.2f} s"
+    assert np.max(np.diff(np.concatenate([[t0], inside, [t1]]))) < 0.5 * (t1 - t0)
+
+
 @pytest.mark.parametrize("broyden_iter, predictor", [(0, "tangent"), (-1, "secant")])
 def test_newton_and_chord_correctors_find_the_same_fold(broyden_iter, predictor):
     # the correctors the wagon uses (Newton with fresh Jacobians; chord with a secant predictor)

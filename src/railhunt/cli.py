@@ -820,6 +820,7 @@ def continue_command(
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
     vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
     from_hopf: bool = typer.Option(False, "--from-hopf", help="With --vehicle: start at the Hopf point of the stationary run (the linear critical speed, searched from --to up to 250 m/s) instead of a settled cycle; --from-speed is then not used."),
+    threads: Optional[int] = typer.Option(None, "--threads", help="Threads over which the runs of a linearisation are spread, at least 1 (default: all cores)."),
 ):
     """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed, or in
     one parameter at a fixed speed (--parameter).
@@ -847,6 +848,9 @@ def continue_command(
                                  "its eigenvalues are those of a locked suspension)")
     if max_points < 2:
         raise RailhuntInputError(f"--max-points must be at least 2, got {max_points}")
+    if threads is not None and threads < 1:
+        raise RailhuntInputError(f"--threads must be at least 1, got {threads}")
+    workers = threads if threads is not None else -1
     if method is not None and method not in ("rk4_split", "rk4"):
         raise RailhuntInputError(f"--method must be rk4_split or rk4, got {method!r}")
     for name, v in (("--enter-at", enter_at), ("--perturb-y", perturb_y), ("--stability-tol", stability_tol)):
@@ -888,27 +892,28 @@ def continue_command(
             br = wagon_parameter_branch(p, parameter=parameter, to_value=to, speed=from_speed, log=log, method=method, dt=dt,
                                         ds_max=ds_max, tol=tol, settle=settle, max_points=max_points,
                                         checkpoint=out / "checkpoint.npz", progress=progress, enter_speed=enter_at,
-                                        **wagon_start)
+                                        workers=workers, **wagon_start)
         elif cli_vehicle.is_default(vehicle):
             br = wagon_branch(p, from_speed=from_speed, to_speed=to, method=method, dt=dt, ds_max=ds_max, tol=tol,
                               settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
-                              progress=progress, enter_speed=enter_at, **wagon_start)
+                              progress=progress, enter_speed=enter_at, workers=workers, **wagon_start)
         elif parameter is not None:
             from railhunt.studies.vehicle_continuation import vehicle_parameter_branch
             br = vehicle_parameter_branch(model, parameter=parameter, to_value=to, speed=from_speed, log=log, dt=dt,
                                           ds_max=ds_max, tol=1e-5 if tol is None else tol, settle=settle,
                                           max_points=max_points, checkpoint=out / "checkpoint.npz",
-                                          progress=progress)
+                                          progress=progress, workers=workers)
         elif from_hopf:
             from railhunt.studies.vehicle_continuation import vehicle_hopf_branch
             br = vehicle_hopf_branch(model, to_speed=to, dt=dt, ds_max=ds_max, tol=1e-5 if tol is None else tol,
-                                     max_points=max_points, checkpoint=out / "checkpoint.npz", progress=progress)
+                                     max_points=max_points, checkpoint=out / "checkpoint.npz", progress=progress,
+                                     workers=workers)
         else:
             from railhunt.studies.vehicle_continuation import vehicle_branch
             br = vehicle_branch(model, from_speed=from_speed, to_speed=to, dt=dt, ds_max=ds_max,
                                 tol=1e-5 if tol is None else tol,
                                 settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
-                                progress=progress)
+                                progress=progress, workers=workers)
     files = [out / "branch.nc", out / "branch.csv", out / "special_points.csv", out / "summary.json"]
     if br.points:
         write_netcdf_atomic(br.to_xarray(), files[0])

@@ -33,6 +33,8 @@ Analysis", 3rd ed. 2010, §7.4; Kuznetsov, "Elements of Applied Bifurcation Theo
 from __future__ import annotations
 
 import math
+import os
+import types
 from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
@@ -114,8 +116,31 @@ def flow_end_states(rhs, hook, start, check, x0s, period, n_steps, args, out, st
             out[c, :] = np.nan
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (its CPU affinity; ``os.cpu_count()`` where that is unknown)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def _renamed(func, name: str):
+    """A copy of the plain function ``func`` under the name ``name``.
+
+    numba names a cached compilation by the function's qualified name and first line, not by its
+    options: a nogil twin of a cached function made from the same ``py_func`` found the GIL-holding
+    twin's cache file and loaded that compilation, so its threads ran one at a time (measured: 16
+    runs of the wagon's map took 0.88 s on one thread and 0.88 s on two; 0.45 s on two under its
+    own name).
+    """
+    twin = types.FunctionType(func.__code__, func.__globals__, name, func.__defaults__, func.__closure__)
+    twin.__qualname__ = name
+    twin.__doc__ = func.__doc__
+    return twin
+
+
 #: :func:`flow_end_states` compiled without the GIL, for columns in threads (each with its own args).
-flow_end_states_nogil = numba.njit(cache=True, nogil=True)(flow_end_states.py_func)
+flow_end_states_nogil = numba.njit(cache=True, nogil=True)(_renamed(flow_end_states.py_func, "flow_end_states_nogil"))
 
 
 def _copy_args(args):
@@ -325,9 +350,9 @@ class ShootingProblem:
         counts as small against this, so a state whose motion does not repeat better than some
         size (e.g. the jitter of a chattering contact) can be given that size.
     workers : int
-        Threads over which the columns of a linearisation are run (the kernel releases the GIL;
-        every thread gets its own copy of the args, which a model may write into). Measured in
-        ``benchmarks/continuation.py``.
+        Threads over which the columns of a linearisation are run, −1 for every core this process
+        may use (as scipy's ``workers``). The kernel releases the GIL; every thread gets its own
+        copy of the args, which a model may write into. Measured in ``benchmarks/continuation.py``.
     compiled : bool
         False runs the plain-Python integrator (debugging, slow).
     arclength_scale : array_like (n,), optional
@@ -399,7 +424,7 @@ class ShootingProblem:
         self.obs_matrix = np.atleast_2d(np.asarray(observables[0], dtype=float))
         self.obs_names, self.obs_units = list(observables[1]), list(observables[2])
         self.base = np.zeros(self.n)        # values of the fixed states
-        self.workers = max(1, int(workers))
+        self.workers = usable_cores() if int(workers) == -1 else max(1, int(workers))
         self._pool = None
         self.n_runs = 0                     # integrations done (for benchmarks)
         self.stop_reasons = dict(stop_reasons or {})

@@ -237,6 +237,7 @@ class _Builder:
         v0, v_enter = 20.0, 30.0
         br = wagon_branch(model=hc, from_speed=v0, enter_speed=v_enter, to_speed=10.0,
                           max_points=10 if self.quick else 40, checkpoint=self.data / "branch_checkpoint.npz",
+                          workers=-1,
                           progress=lambda d: self.progress(f"branch: {d['parameter']:.2f} m/s, {d['points']} orbits"))
         self.progress("branch: ramp and bisection on the Hunt–Crossley wagon")
         ncs = nonlinear_critical_speed(model=hc, rate=0.05 if self.quick else 0.02,
@@ -275,6 +276,7 @@ class _Builder:
 
         v0 = 48.0
         br = wagon_branch(model=hc, from_speed=v0, to_speed=60.0, **SMALL_CYCLE_START, max_points=32, checkpoint=self.data / "small_cycle_checkpoint.npz",
+                          workers=-1,
                           progress=lambda d: self.progress(f"small cycle: {d['parameter']:.2f} m/s, {d['points']} orbits"))
         up, unc = self.numbers.get("saddle_node_upper_m_s"), self.numbers.get("saddle_node_upper_uncertainty_m_s")
         ref = ((up, unc, "the second saddle node of section Critical speeds (escape times of runs started on the "

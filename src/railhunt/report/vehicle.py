@@ -114,7 +114,7 @@ def vehicle_report(model, out_dir, *, speeds=None, v_range=None, quick=False, co
         v0 = float(sorted(speeds)[len(speeds) // 2])
         try:
             br = vehicle_branch(model, from_speed=v0, to_speed=lo, p_min=lo, p_max=hi, tol=1e-5,
-                                max_points=10 if quick else 60,
+                                max_points=10 if quick else 60, workers=-1,
                                 progress=lambda d: say(f"branch: {d['parameter']:.2f} m/s, {d['points']} orbits"))
         except Exception as exc:           # a branch that cannot start is reported, not fatal
             md += [f"## {BRANCH_TITLE}", "", f"Not computed: {exc}", ""]

@@ -195,7 +195,7 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     speed_scale : float
         Speed unit of the arclength [m/s] (:data:`SPEED_SCALE`).
     workers : int
-        Threads for the columns of the linearisation.
+        Threads for the columns of the linearisation (−1: every core).
     parameter : ModelParameter, optional
         Continue in this parameter of the wagon at its fixed speed
         (:func:`railhunt.studies.model_parameter.wagon_parameter`) instead of the speed.
