@@ -27,6 +27,8 @@ from test_cli_contact import assert_one_line_error, run
     (["--perturb-y", "0.1", "--vehicle", "cooperrider"], ["--perturb-y", "Y25"]),
     (["--stability-tol", "-0.1"], ["--stability-tol"]),
     (["--threads", "0"], ["--threads", "at least 1"]),
+    (["--predictor", "euler"], ["--predictor", "tangent or secant"]),
+    (["--predictor", "secant", "--vehicle", "cooperrider"], ["--predictor", "Y25"]),
 ])
 def test_continue_bad_options(tmp_path, args, words):
     assert_one_line_error(run("continue", *args, "--out", tmp_path / "x"), *words)

@@ -820,6 +820,7 @@ def continue_command(
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
     vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
     from_hopf: bool = typer.Option(False, "--from-hopf", help="With --vehicle: start at the Hopf point of the stationary run (the linear critical speed, searched from --to up to 250 m/s) instead of a settled cycle; --from-speed is then not used."),
+    predictor: Optional[str] = typer.Option(None, "--predictor", help="Y25: the step's predictor, tangent (default: the null vector of the last orbit's Jacobian) or secant (through the last two orbits; the small tread cycle's branch was measured with it)."),
     threads: Optional[int] = typer.Option(None, "--threads", help="Threads over which the runs of a linearisation are spread, at least 1 (default: all cores)."),
 ):
     """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed, or in
@@ -853,7 +854,10 @@ def continue_command(
     workers = threads if threads is not None else -1
     if method is not None and method not in ("rk4_split", "rk4"):
         raise RailhuntInputError(f"--method must be rk4_split or rk4, got {method!r}")
-    for name, v in (("--enter-at", enter_at), ("--perturb-y", perturb_y), ("--stability-tol", stability_tol)):
+    if predictor is not None and predictor not in ("tangent", "secant"):
+        raise RailhuntInputError(f"--predictor must be tangent or secant, got {predictor!r}")
+    for name, v in (("--enter-at", enter_at), ("--perturb-y", perturb_y), ("--stability-tol", stability_tol),
+                    ("--predictor", predictor)):
         if v is not None and not cli_vehicle.is_default(vehicle):
             raise RailhuntInputError(f"{name} is for the Y25 wagon (without --vehicle)")
     for name, v in (("--dt", dt), ("--ds-max", ds_max), ("--tol", tol), ("--settle", settle), ("--enter-at", enter_at),
@@ -866,7 +870,8 @@ def continue_command(
     if cli_vehicle.is_default(vehicle):
         p = _parameters(params, settings, contact)
         wagon_start = {"perturb_y": _perturbation(5.0 if perturb_y is None else perturb_y, p),
-                       "stability_tol": 0.02 if stability_tol is None else stability_tol}
+                       "stability_tol": 0.02 if stability_tol is None else stability_tol,
+                       "predictor": predictor or "tangent"}
     else:
         model = cli_vehicle.load_model(vehicle, settings, params, contact)
     out = _out_dir(out)

@@ -83,8 +83,8 @@ CONTINUATION_CONTACT = {"contact.normal_damping_law": "hunt_crossley"}
 #: (docs/continuation.md, "The small cycle"): a 0.1 mm perturbation, 60 s of settling (after 20 s
 #: its section states still scatter up to 600 times more than on the cycle) and multipliers
 #: resolved to 2e-3 (measured: the trivial one within 4e-4 of 1, forward and central differences
-#: within 1e-4). Keywords of :func:`wagon_branch`.
-SMALL_CYCLE_START = {"perturb_y": 1e-4, "settle": 60.0, "stability_tol": 2e-3}
+#: within 1e-4), followed with the secant predictor (as measured). Keywords of :func:`wagon_branch`.
+SMALL_CYCLE_START = {"perturb_y": 1e-4, "settle": 60.0, "stability_tol": 2e-3, "predictor": "secant"}
 
 #: Standard deviations of a state's return jitter on the settled motion that its residual may keep
 #: (:func:`residual_scales`).
@@ -327,7 +327,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
                  model: WagonModel | None = None, method: str | None = None, dt: float | None = None,
                  ds: float = 10.0, ds_max: float = 20.0, ds_min: float = 0.05, max_points: int = 60,
                  tol: float | None = None, settle: float = 20.0, checkpoint=None, progress=None, fd: str = "forward",
-                 locate: bool = True, predictor: str = "secant", max_turn_deg: float = 60.0,
+                 locate: bool = True, predictor: str = "tangent", max_turn_deg: float = 60.0,
                  stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1, x0=None,
                  enter_speed: float | None = None, perturb_y: float = 0.005) -> Branch:
     """The branch of hunting cycles from the large cycle at ``from_speed`` towards ``to_speed``.
@@ -373,8 +373,14 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
     progress : callable, optional
         ``progress(dict)`` with speed, step, residual and points.
     predictor, max_turn_deg
-        Secant predictor by default: the finite-difference Jacobian of the non-smooth flow is
-        accurate enough for Newton's method but its null vector (the tangent) is not.
+        "tangent" (default): the null vector of the last orbit's finite-difference Jacobian;
+        "secant": through the last two orbits. Measured on 2026-12-22 (numpy 2.4.6, numba 0.68.1)
+        on the Hunt–Crossley wagon from 20 m/s: the tangent reaches the fold at 17.1725 m/s in 26
+        orbits and 40 orbits return up the unstable branch to 17.27 m/s; the secant's chord
+        steps run away where friction elements go from slip to stick (19.5–19.3 m/s), and 50
+        orbits end at 17.66 m/s with no fold (on 2026-12-16, with other libraries, the secant
+        had reached the fold). The small tread cycle was measured with the secant
+        (:data:`SMALL_CYCLE_START`).
     broyden_iter : int
         −1 (default): the chord method, the last orbit's finite-difference Jacobian throughout
         (measured: as fast per iteration as a residual, and Newton's method converges only linearly
@@ -434,7 +440,7 @@ def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: 
 
 def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0, ds_max=20.0, ds_min=0.05,
             max_points=60, tol=None, settle=20.0, checkpoint=None, progress=None, fd="forward", locate=True,
-            predictor="secant", max_turn_deg=60.0, stability_tol=0.02, broyden_iter=-1, workers=1, x0=None,
+            predictor="tangent", max_turn_deg=60.0, stability_tol=0.02, broyden_iter=-1, workers=1, x0=None,
             enter_speed=None, perturb_y=0.005) -> Branch:
     """:func:`wagon_branch` in the speed (``axis`` None) or :func:`wagon_parameter_branch` in the
     :class:`~railhunt.studies.model_parameter.ModelParameter` ``axis``, from p0 towards p1."""
