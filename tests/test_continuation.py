@@ -377,9 +377,10 @@ def test_the_threaded_flow_releases_the_gil():
     assert np.max(np.diff(np.concatenate([[t0], inside, [t1]]))) < 0.5 * (t1 - t0)
 
 
-@pytest.mark.parametrize("broyden_iter, predictor", [(0, "tangent"), (-1, "secant")])
+@pytest.mark.parametrize("broyden_iter, predictor", [(0, "tangent"), (-1, "secant"), (-1, "tangent")])
 def test_newton_and_chord_correctors_find_the_same_fold(broyden_iter, predictor):
-    # the correctors the wagon uses (Newton with fresh Jacobians; chord with a secant predictor)
+    # the correctors the wagon uses (Newton with fresh Jacobians; chord with a secant predictor, and
+    # since 2026-12-22 by default with a tangent one)
     # on the normal form: the fold μ = −1/4 again within 1e-6
     pb = hopf_problem(600)
     orb = find_periodic_orbit(pb, np.array([0.95, 0.0]), 6.0, -0.1)

@@ -871,7 +871,7 @@ def continue_command(
         p = _parameters(params, settings, contact)
         wagon_start = {"perturb_y": _perturbation(5.0 if perturb_y is None else perturb_y, p),
                        "stability_tol": 0.02 if stability_tol is None else stability_tol,
-                       "predictor": predictor or "tangent"}
+                       **({"predictor": predictor} if predictor else {})}
     else:
         model = cli_vehicle.load_model(vehicle, settings, params, contact)
     out = _out_dir(out)
