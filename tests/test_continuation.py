@@ -441,6 +441,28 @@ def test_a_corner_of_the_branch_is_passed_by_a_jump(broyden_iter):
         assert pt.u[0] > 0 and abs(pt.parameter - (1.0 - 3.1 * pt.u[0])) < 1e-9
 
 
+def test_the_fold_solve_gives_up_where_the_linearisation_is_not_smooth():
+    # At the corner of CornerProblem F_u is regular on either side (det 3.1 and −2.9) and never
+    # singular: the bordered Newton solve has no root and its residual grows; it stops once the
+    # residual fails to halve twice (two linearisations per iteration: 7), instead of 15 iterations
+    # (31 linearisations) that end far away.
+    from railhunt.dynamics.continuation import locate_fold
+
+    class Counted(CornerProblem):
+        n_lin = 0
+
+        def linearize(self, u, p):
+            Counted.n_lin += 1
+            return super().linearize(u, p)
+
+    for u1 in (-0.01, -0.001, 0.002):
+        Counted.n_lin = 0
+        _, _, ok, _, msg = locate_fold(Counted(), np.array([u1, u1 ** 2]), 1 - 3 * abs(u1) - 0.1 * u1)
+        assert not ok and "not smooth" in msg, msg
+        assert Counted.n_lin == 7
+    # on the smooth fold of the normal form the same solve converges (test_hopf_normal_form_fold_of_cycles)
+
+
 def test_crossing_states_reintegrate_between_samples():
     # On the stable cycle of the normal form at μ = −0.1 (radius hopf_snlc_cycle_radius, angular
     # speed 1) sampled every 0.4 s, the crossings of y = 0 upwards are at x = r. Interpolating

@@ -271,3 +271,23 @@ def test_continue_command_writes_branch_and_resumes(tmp_path):
     assert proc.returncode in (0, 1), proc.stderr
     rows2 = (out / "branch.csv").read_text().splitlines()
     assert rows2[1:len(rows)] == rows[1:]
+
+
+@pytest.mark.slow
+def test_edge_tracking_finds_the_unstable_tread_cycle_at_30_m_s():
+    # At 30 m/s rest and the large cycle are both stable. Bisection between them (edge tracking)
+    # and Newton's method from the edge trajectory give the unstable cycle between their basins:
+    # measured 2026-12-22, T = 0.3442 s, one real multiplier 2.15 outside the unit circle, the
+    # front bogie hunting on the tread (wheelset 1 1.68 mm) and the rear nearly still (~300 s).
+    from railhunt.studies.wagon_edge import FLANGE_REACHED, wagon_edge_orbit
+
+    edge = wagon_edge_orbit(speed=30.0, workers=2)
+    assert edge.status == "ok", edge.message
+    orb = edge.orbit
+    assert orb.residual < 1e-4
+    out = orb.multipliers[np.abs(orb.multipliers) > 1.0 + edge.shooting.stability_tol]
+    assert out.size == 1 and abs(out[0].imag) < 1e-9 and out[0].real > 1.5     # a saddle: the edge state
+    amp = dict(zip(orb.observables, orb.oscillation))
+    assert 1e-3 < amp["wheelset1"] < 3e-3                                     # on the tread, front bogie
+    assert max(amp[f"wheelset{i}"] for i in (3, 4)) < 0.5 * amp["wheelset1"]  # the rear bogie nearly still
+    assert max(orb.amplitude[:4]) < FLANGE_REACHED

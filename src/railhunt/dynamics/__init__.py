@@ -17,6 +17,8 @@ function                    what the wagon wrapper supplies
 ``poincare_section``        a sampled trajectory (t, x[:, n])
 ``classify_motion``         amplitude, λ_max and section points in one unit
 ``bifurcation_diagram``     ``simulate(speed, x0) -> (t, y[, status])`` and labelled starts
+``track_edge``              ``flow(x0, duration) -> (t, x)`` and ``upper(x0) -> bool``: which
+                            attractor a run from x0 ends on
 ==========================  ==================================================================
 
 Reference systems with known answers (for tests and for trying an analysis) are in
@@ -28,6 +30,7 @@ from railhunt.dynamics.bifurcation import (BifurcationDiagram, attractor_levels,
 from railhunt.dynamics.chaos import (LyapunovResult, MotionClass, PoincareSection,
                                      classify_motion, count_distinct_points, largest_lyapunov,
                                      lyapunov_rk4, poincare_section, rk4_step)
+from railhunt.dynamics.edge import EdgeTrack, track_edge
 from railhunt.dynamics.linear import (EigenAnalysis, LinearStabilityResult, eigen_analysis,
                                       jacobian, linear_critical_speed, track_eigenvalues)
 from railhunt.dynamics.ramp import (BisectionResult, RampResult, RampRun, bisect_saddle_node,
@@ -39,6 +42,7 @@ __all__ = [
     "BifurcationDiagram", "attractor_levels", "bifurcation_diagram", "local_maxima",
     "LyapunovResult", "MotionClass", "PoincareSection", "classify_motion",
     "count_distinct_points", "largest_lyapunov", "lyapunov_rk4", "poincare_section", "rk4_step",
+    "EdgeTrack", "track_edge",
     "EigenAnalysis", "LinearStabilityResult", "eigen_analysis", "jacobian",
     "linear_critical_speed", "track_eigenvalues",
     "BisectionResult", "RampResult", "RampRun", "bisect_saddle_node", "detect_transition",

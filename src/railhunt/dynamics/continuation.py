@@ -526,6 +526,10 @@ def _correct_newton(sc: _Scaled, z_base, t, sigma, *, tol, max_iter):
 # ---------------------------------------------------------------------------------------------
 # special points
 # ---------------------------------------------------------------------------------------------
+#: locate_fold gives up when its residual, above the tolerance, falls by less than this factor twice in a row
+SLOW_FOLD_RATIO = 0.5
+
+
 def locate_fold(problem, u, p, *, period_scale: float = 1.0, tol: float = 1e-9, max_iter: int = 15,
                 eps: float = 1e-4):
     """A fold of the branch F(u, p) = 0 near (u, p), by Newton's method on the bordered system.
@@ -552,7 +556,9 @@ def locate_fold(problem, u, p, *, period_scale: float = 1.0, tol: float = 1e-9, 
     g(z) from [[F_u, b], [cᵀ, 0]] [v; g] = [0; 1] vanishes where F_u is singular (b, c: the left and
     right singular vectors of the smallest singular value at the start); with w from the transposed
     system, ∂g/∂z = −wᵀ (F_z(z + ε v̂) − F_z(z)) ‖v‖/ε (Govaerts 2000, §3.3). Newton's method on
-    (F, g) converges quadratically when the linearisation is smooth.
+    (F, g) converges quadratically when the linearisation is smooth; where the residual, above
+    ``tol``, falls by less than :data:`SLOW_FOLD_RATIO` in two iterations in a row it is not, and
+    the solve stops (not converged).
     """
     sc = _Scaled(problem, period_scale)
     z = sc.z(u, p)
@@ -565,6 +571,7 @@ def locate_fold(problem, u, p, *, period_scale: float = 1.0, tol: float = 1e-9, 
     e = np.zeros(m + 1)
     e[-1] = 1.0
     rn = math.inf
+    slow, prev = 0, math.inf
     for it in range(1, max_iter + 1):
         bord = np.zeros((m + 1, m + 1))
         bord[:m, :m] = fz[:, :m]
@@ -592,6 +599,16 @@ def locate_fold(problem, u, p, *, period_scale: float = 1.0, tol: float = 1e-9, 
         if rn < tol and float(np.max(np.abs(dz))) < tol * max(1.0, float(np.max(np.abs(z)))) * 1e3:
             uu_, pp_ = sc.up(z)
             return uu_, pp_, True, rn, f"bordered Newton converged in {it} iterations"
+        slow = slow + 1 if (rn >= tol and rn > SLOW_FOLD_RATIO * prev) else 0
+        prev = rn
+        if slow >= 2:
+            # Newton's residual falls quadratically where the linearisation is smooth (and to a
+            # quarter per iteration at a degenerate fold, as at a Hopf end); two iterations that
+            # do not halve it say it is not smooth. Each iteration costs two linearisations:
+            # measured on the Y25 wagon's branch, 21 and 31 linearisations for its two folds
+            # (200 s of 800), and neither solve converged
+            return (*sc.up(z), False, rn, f"bordered Newton stalls (residual {rn:.3g} after {it} iterations, not "
+                                          f"halving: the linearisation is not smooth there)")
     return (*sc.up(z), False, rn, f"bordered Newton did not converge in {max_iter} iterations (residual {rn:.3g})")
 
 

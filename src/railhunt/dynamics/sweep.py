@@ -16,7 +16,6 @@ import hashlib
 import json
 import logging
 import math
-import os
 import re
 import uuid
 from dataclasses import dataclass, field
@@ -180,7 +179,8 @@ def run_sweep(task: Callable[..., xr.Dataset], values: Sequence, *, out_dir, sch
         ``"serial"``: run in this process, in order. A string: address of an existing Dask scheduler
         (``"tcp://host:8786"``). A ``distributed.Client``: use it (it is not closed).
     n_workers : int, optional
-        Workers of the local cluster (default: ``os.cpu_count()``); 0 runs serially.
+        Workers of the local cluster (default: every core this process may use,
+        :func:`railhunt.dynamics.periodic.usable_cores`); 0 runs serially.
     progress : callable, optional
         ``progress(done, total)``, called once after the saved runs are loaded and after every run
         that finishes (for a progress bar; computational code itself never prints).
@@ -335,8 +335,10 @@ def local_cluster(n_workers: int | None = None):
     import dask
     from distributed import Client, LocalCluster
 
+    from railhunt.dynamics.periodic import usable_cores
+
     quiet_dask()
-    n = n_workers if n_workers is not None else (os.cpu_count() or 1)
+    n = n_workers if n_workers is not None else usable_cores()
     if n < 1:
         raise RailhuntInputError(f"a local cluster needs at least 1 worker, got {n}")
     with contextlib.ExitStack() as stack:

@@ -14,7 +14,7 @@ from railhunt.text import plain
 
 __all__ = ["plot_sweep", "plot_eigenvalues", "plot_linear_stability", "plot_spectrum",
            "plot_lyapunov", "plot_poincare", "plot_motion_class", "plot_bifurcation_diagram",
-           "plot_ramp", "plot_bisection"]
+           "plot_ramp", "plot_bisection", "plot_edge_track"]
 
 
 def _axes(ax, **kwargs):
@@ -98,6 +98,19 @@ def plot_poincare(section, x, y, ax=None, **kwargs):
     ax.set_xlabel(names[x])
     ax.set_ylabel(names[y])
     ax.set_title(f"section {names[section.coordinate]} = {section.value:g}", fontsize="small")
+    return fig
+
+
+def plot_edge_track(track, state=0, ax=None, **kwargs):
+    """One state of an :class:`~railhunt.dynamics.edge.EdgeTrack` along the edge trajectory."""
+    fig, ax = _axes(ax)
+    names = track.state_names or [f"x{i}" for i in range(track.lower.size)]
+    j = names.index(state) if isinstance(state, str) else int(state)
+    unit = track.state_units[j] if track.state_units else "-"
+    ax.plot(track.t, track.states[:, j], **kwargs)
+    ax.set_xlabel("time on the edge [s]")
+    ax.set_ylabel(f"{names[j]} [{unit}]")
+    ax.set_title(plain(track.message), fontsize="small")
     return fig
 
 
