@@ -135,16 +135,24 @@ def track_edge(flow: Callable, upper: Callable, x_lower, x_upper, *, t_advance: 
     def width(a, b):
         return float(np.max(np.abs(a - b) / sc))
 
+    def wrong_end(a, b):
+        """None if a's run ends below and b's above the boundary, else the end that does not
+        (two runs)."""
+        up_a, up_b = upper(a), upper(b)
+        return "lower" if up_a else (None if up_b else "upper")
+
     names, units = list(state_names or []), list(state_units or [])
     empty = np.zeros((0, lo.size))
-    up_lo, up_hi = upper(lo), upper(hi)
+    wrong = wrong_end(lo, hi)
     n_runs += 2
-    if up_lo or not up_hi:
-        which = "x_lower ends on the upper attractor" if up_lo else "x_upper does not end on the upper attractor"
+    if wrong:
+        which = ("x_lower ends on the upper attractor" if wrong == "lower"
+                 else "x_upper does not end on the upper attractor")
         return EdgeTrack(np.zeros(0), empty, lo, hi, np.zeros(0), 0, n_runs, names, units, "failed",
                          f"failed: the starts do not bracket the boundary ({which})")
     ts, xs, widths = [], [], []
     t_off = 0.0
+    done_rounds = 0
     status, message = "ok", f"ok: {rounds} rounds"
     for rnd in range(rounds):
         for _ in range(max_bisections):
@@ -177,17 +185,16 @@ def track_edge(flow: Callable, upper: Callable, x_lower, x_upper, *, t_advance: 
         # the advanced ends must still bracket the boundary: they do if ``upper`` tells the
         # attractors apart, not if it only reads where a run is after a fixed time (a slow decay
         # read as "upper" at that time is "lower" a little later)
-        ok_lo, ok_hi = not upper(lo), upper(hi)
+        wrong = wrong_end(lo, hi)
         n_runs += 2
-        if not (ok_lo and ok_hi):
+        if wrong:
             status = "failed"
-            message = (f"failed: round {rnd + 1}: after the advance the {'lower' if not ok_lo else 'upper'} end "
-                       f"changed sides: ``upper`` does not tell the attractors apart (run it longer, or test "
-                       f"for the attractor itself)")
+            message = (f"failed: round {rnd + 1}: after the advance the {wrong} end changed sides: ``upper`` "
+                       f"does not tell the attractors apart (run it longer, or test for the attractor itself)")
             break
+        done_rounds += 1
         if progress:
-            progress({"round": rnd + 1, "width": widths[-1], "runs": n_runs})
+            progress({"round": done_rounds, "width": widths[-1], "runs": n_runs})
     t = np.concatenate(ts) if ts else np.zeros(0)
     x = np.concatenate(xs) if xs else empty
-    return EdgeTrack(t, x, lo, hi, np.asarray(widths), len(widths) if status == "ok" else len(widths) - 1,
-                     n_runs, names, units, status, message)
+    return EdgeTrack(t, x, lo, hi, np.asarray(widths), done_rounds, n_runs, names, units, status, message)

@@ -53,7 +53,7 @@ from railhunt.vehicle.wagon import WagonModel
 
 __all__ = ["CONTINUATION_CONTACT", "SMALL_CYCLE_START", "continuation_wagon", "wagon_start", "body_observables",
            "wagon_shooting", "resumed_shooting", "corrector_settings", "wagon_start_orbit", "wagon_branch",
-           "wagon_parameter_branch", "WAGON_SECTION_STATE"]
+           "wagon_parameter_branch", "wagon_section", "WAGON_SECTION_STATE"]
 
 #: The phase condition: this state through zero, upwards — bogie 1 crossing the track centre.
 #: Not its lateral velocity through zero (the extreme of the motion): there the leading wheels are
@@ -103,6 +103,12 @@ def _n_state(model: WagonModel) -> int:
 def _state_table(model: WagonModel):
     table = getattr(model, "state_table", None)
     return table() if callable(table) else L.state_table()
+
+
+def wagon_section(model: WagonModel):
+    """The phase condition of the wagon's orbits: :data:`WAGON_SECTION_STATE` through zero."""
+    names = [r[0] for r in _state_table(model)]
+    return coordinate_section(_n_state(model), names.index(WAGON_SECTION_STATE), 0.0, f"{WAGON_SECTION_STATE} = 0")
 
 
 def body_observables(model: WagonModel):
@@ -211,8 +217,7 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     n = _n_state(model)
     names = [r[0] for r in table]
     units = [r[1] for r in table]
-    k = names.index(WAGON_SECTION_STATE)
-    section = coordinate_section(n, k, 0.0, f"{WAGON_SECTION_STATE} = 0")
+    section = wagon_section(model)
     if scale is None:
         scale = _scale_from(np.zeros((2, n)))
     hook = K.vehicle_friction_hook if method == "rk4_split" else None
@@ -295,8 +300,7 @@ def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float =
     method, dt = flow_defaults(model, method, dt)
     r = _settle(model, speed, settle, method, dt, perturb_y=perturb_y, x0=x0, what="start the branch")
     last = r.t >= r.t[-1] - 0.5 * settle
-    names = [row[0] for row in _state_table(model)]
-    sec = coordinate_section(_n_state(model), names.index(WAGON_SECTION_STATE), 0.0)
+    sec = wagon_section(model)
     osc = r.oscillation_amplitudes(0.25 * settle)
     tc, _ = section_crossings(r.t[last], r.states[last], sec, direction=1)
     if tc.size < 2 or max(osc[f"wheelset{i}"] for i in range(1, 5)) < 1e-4:

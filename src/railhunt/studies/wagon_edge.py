@@ -20,13 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from railhunt.dynamics.edge import EdgeTrack, track_edge
-from railhunt.dynamics.periodic import (PeriodicOrbit, ShootingProblem, coordinate_section, find_periodic_orbit,
-                                        orbit_from_trajectory)
+from railhunt.dynamics.periodic import PeriodicOrbit, ShootingProblem, find_periodic_orbit, orbit_from_trajectory
 from railhunt.errors import RailhuntInputError
 from railhunt.studies.simulate import simulate
-from railhunt.studies.wagon_continuation import (TOL_DEFAULTS, WAGON_SECTION_STATE, _n_state, _scale_from, _settle,
-                                                 _state_table, continuation_wagon, default_tolerance_key,
-                                                 flow_defaults, wagon_shooting)
+from railhunt.studies.wagon_continuation import (TOL_DEFAULTS, _scale_from, _settle, _state_table, continuation_wagon,
+                                                 default_tolerance_key, flow_defaults, wagon_section, wagon_shooting)
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.wagon import WagonModel
 
@@ -100,23 +98,21 @@ def wagon_edge_orbit(model: WagonModel | None = None, speed: float = 30.0, *, cl
         # a run that stops (a wheelset off its table) has left rest behind
         return bool(t[-1] < classify_time - 1e-9 or np.max(np.abs(x[:, wheelsets])) > FLANGE_REACHED)
 
-    rest = simulate(model=model, speed=float(speed), duration=every, perturb_y=0.0, method=method, dt=dt,
-                    output_interval=every).states[0]
+    rest = model.static_equilibrium(float(speed))       # what an unperturbed simulation starts from
     cyc = _settle(model, speed, settle, method, dt, perturb_y=perturb_y, what="settle on the large cycle")
     last = cyc.t >= cyc.t[-1] - 0.25 * settle
     if np.max(np.abs(cyc.states[last][:, wheelsets])) < FLANGE_REACHED:
         raise RailhuntInputError(f"no large cycle at {speed:g} m/s to bracket the edge with (the wagon settles)")
     scale = _scale_from(cyc.states[last])
-    names = [row[0] for row in _state_table(model)]
-    units = [row[1] for row in _state_table(model)]
+    table = _state_table(model)
+    names, units = [row[0] for row in table], [row[1] for row in table]
     track = track_edge(flow, upper, rest, cyc.states[-1], t_advance=advance, rounds=rounds, tol=bracket_tol,
                        scale=scale, progress=progress, state_names=names, state_units=units)
     if track.status != "ok":
         return WagonEdge(float(speed), track, None, None, "failed", track.message)
-    sec = coordinate_section(_n_state(model), names.index(WAGON_SECTION_STATE), 0.0)
     tail = track.t >= track.t[-1] - 2.0
     try:
-        x0, period = orbit_from_trajectory(track.t[tail], track.states[tail], sec)
+        x0, period = orbit_from_trajectory(track.t[tail], track.states[tail], wagon_section(model))
     except RailhuntInputError as exc:
         return WagonEdge(float(speed), track, None, None, "failed", f"failed: the edge trajectory: {exc}")
     sh = wagon_shooting(model, period=period, scale=scale, workers=workers)
