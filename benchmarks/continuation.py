@@ -72,7 +72,7 @@ def cooperrider(points, workers):
                 folds=[f.parameter for f in br.folds()])
 
 
-def wagon(points, workers):
+def wagon(points, workers, symmetric=False):
     from railhunt.studies.wagon_continuation import continuation_wagon, wagon_branch, wagon_start_orbit
 
     model = continuation_wagon()      # Hunt–Crossley contact
@@ -95,13 +95,14 @@ def wagon(points, workers):
     # the large cycle entered at 30 m/s, carried to 20 m/s, followed down through the fold (the
     # branch from 30 m/s itself turns at a fold near 29.9 m/s: docs/continuation.md)
     br = wagon_branch(model=model, from_speed=20.0, enter_speed=30.0, to_speed=10.0, max_points=points,
-                      workers=workers)
+                      workers=workers, symmetric=symmetric)
     wall = time.perf_counter() - t
     out["branch"] = dict(wall_s=wall, points=len(br.points), continuation_s=br.wall_s,
                          orbits_per_min=rate(len(br.points), wall),
                          s_per_point=br.wall_s / max(len(br.points) - 1, 1), runs=br.n_runs,
                          speed_range=[float(br.parameter.min()), float(br.parameter.max())], message=br.message,
-                         folds=[f.parameter for f in br.folds()])
+                         folds=[f.parameter for f in br.folds()], symmetric=symmetric,
+                         stability=[(round(float(p.parameter), 4), int(p.n_unstable)) for p in br.points])
     return out
 
 
@@ -112,6 +113,8 @@ def main():
     ap.add_argument("--json", default=None, help="write the figures to this file")
     ap.add_argument("--skip-wagon", action="store_true")
     ap.add_argument("--skip-cooperrider", action="store_true")
+    ap.add_argument("--symmetric", action="store_true",
+                    help="the wagon's symmetric orbits by the half-period map (wagon_branch(symmetric=True))")
     a = ap.parse_args()
     res = {"reference": reference_branches()}
     for k, v in res["reference"].items():
@@ -122,7 +125,7 @@ def main():
               f"continuation alone {c['continuation_s']:.1f} s), {c['speed_range'][0]:.2f}–{c['speed_range'][1]:.2f} m/s, "
               f"{c['runs']} runs; {c['message']}")
     if not a.skip_wagon:
-        res["wagon"] = w = wagon(a.points, a.workers)
+        res["wagon"] = w = wagon(a.points, a.workers, a.symmetric)
         print(f"wagon start (settle 20 s + Newton) {w['start_s']:.1f} s: {w['start']}")
         for k in sorted(k for k in w if k.startswith("linearize")):
             print(f"wagon {k:24s} {w[k]:.3f} s ({w['n_steps_per_period']} steps per period)")

@@ -12,7 +12,8 @@ from railhunt.dynamics.hopf import continue_from_hopf, hopf_point
 from railhunt.dynamics.periodic import (ShootingProblem, coordinate_section, find_periodic_orbit,
                                         floquet_split, orbit_from_trajectory)
 from railhunt.dynamics.systems import hopf_snlc_cycle_radius, hopf_snlc_rhs, wheelset_matrix
-from railhunt.dynamics.systems_periodic import (CUBIC_WHEELSET, cubic_wheelset_args, cubic_wheelset_jac,
+from railhunt.dynamics.systems_periodic import (CUBIC_WHEELSET, coupled_van_der_pol_antiphase_period,
+                                                coupled_van_der_pol_rhs, cubic_wheelset_args, cubic_wheelset_jac,
                                                 cubic_wheelset_rhs, floquet_test_multipliers, floquet_test_rhs,
                                                 hopf_snlc_jac, van_der_pol_jac, van_der_pol_period_large,
                                                 van_der_pol_period_small, van_der_pol_rhs)
@@ -522,6 +523,38 @@ def test_symmetric_orbit_by_the_half_period_map(jac):
     assert np.max(np.abs((x[-1] + b.state) / full.scale)) < 1e-8
 
 
+def test_symmetric_orbits_under_an_exchange_of_two_oscillators():
+    # R exchanges two coupled Van der Pol oscillators (a permutation, not a sign, as the wagon's
+    # mirror image exchanges its left and right friction states). The half map finds R's symmetric
+    # orbit, the anti-phase cycle, and −R's, the in-phase cycle: each a Van der Pol cycle whose
+    # period the small-μ series gives (error O(μ⁶) ≈ 1e-6 here; RK4 at T/2000: ~1e-10).
+    mu, k = 0.1, 0.2
+    swap = np.zeros((4, 4))
+    swap[[0, 1, 2, 3], [2, 3, 0, 1]] = 1.0
+    kw = dict(n_steps=2000, parameter_name="mu", fd="central")
+    sec = coordinate_section(4, 1, 0.0)
+
+    def args(m):
+        return (m, k)
+
+    anti = ShootingProblem(coupled_van_der_pol_rhs, args, 4, sec, symmetry=swap, **kw)
+    a = find_periodic_orbit(anti, np.array([2.1, 0.0, -1.8, 0.05]), 5.5, mu, tol=1e-11)
+    assert a.status == "ok", a.message
+    assert abs(a.period - coupled_van_der_pol_antiphase_period(mu, k)) < 1e-5
+    assert np.max(np.abs(a.state[2:] + a.state[:2])) < 1e-9
+    inphase = ShootingProblem(coupled_van_der_pol_rhs, args, 4, sec, symmetry=-swap, **kw)
+    b = find_periodic_orbit(inphase, np.array([2.1, 0.0, 1.8, 0.05]), 6.2, mu, tol=1e-11)
+    assert b.status == "ok", b.message
+    assert abs(b.period - van_der_pol_period_small(mu)) < 1e-5
+    assert np.max(np.abs(b.state[2:] - b.state[:2])) < 1e-9
+    assert abs(a.period - b.period) > 0.5       # two different cycles
+    # the whole period's multipliers, μ = ν² of the half map, equal those of the full map
+    full = ShootingProblem(coupled_van_der_pol_rhs, args, 4, sec, **kw)
+    c = find_periodic_orbit(full, a.state, a.period, mu, tol=1e-11)
+    assert c.status == "ok" and abs(c.period - a.period) < 1e-9
+    assert np.max(np.abs(np.sort_complex(a.multipliers) - np.sort_complex(c.multipliers))) < 1e-6
+
+
 def test_symmetry_input_errors():
     from railhunt.errors import RailhuntInputError
 
@@ -529,6 +562,13 @@ def test_symmetry_input_errors():
         ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2), symmetry=[1, -1])
     with pytest.raises(RailhuntInputError, match="symmetry"):
         ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2), symmetry=[1, -1, 0.5, 1])
+    cycle = np.zeros((4, 4))
+    cycle[[0, 1, 2, 3], [1, 2, 0, 3]] = 1.0          # a permutation, but R² ≠ I
+    with pytest.raises(RailhuntInputError, match="signed permutation"):
+        ShootingProblem(cubic_wheelset_rhs, cubic_wheelset_args, 4, coordinate_section(4, 2), symmetry=cycle)
+    with pytest.raises(RailhuntInputError, match="exchanges a fixed state"):
+        ShootingProblem(coupled_van_der_pol_rhs, lambda m: (m, 0.2), 4, coordinate_section(4, 1),
+                        symmetry=np.eye(4)[[2, 3, 0, 1]], fixed=[0])
 
 
 def test_a_crossing_counts_only_beyond_the_stability_tolerance():

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from railhunt.studies import vehicle_hunting as H
+from railhunt.errors import RailhuntInputError
 from railhunt.studies.vehicle_continuation import (mirror_symmetry, rate_scales, vehicle_branch,
                                                    vehicle_hopf, vehicle_hopf_branch)
 from railhunt.vehicle.model import VehicleModel
@@ -20,12 +21,43 @@ def car():
 def test_mirror_symmetry_flips_the_lateral_states(car):
     r = mirror_symmetry(car)
     assert r is not None
+    assert np.array_equal(r, np.diag(np.diag(r)))         # no left and right states to exchange
     names = [s[0] for s in car.state_table()]
-    flipped = {n for n, v in zip(names, r) if v < 0}
+    flipped = {n for n, v in zip(names, np.diag(r)) if v < 0}
     assert {"wheelset1_y", "frame2_roll_rate", "carbody_yaw"} <= flipped
     assert not flipped & {"carbody_z", "frame1_pitch", "wheelset3_z_rate", "wheelset2_spin_rate"}
-    # the Y25 description has left and right friction states: a permutation, not a sign
-    assert mirror_symmetry(VehicleModel("y25_empty")) is None
+
+
+def test_mirror_symmetry_exchanges_left_and_right_friction_states(monkeypatch):
+    # the Y25 description has left and right friction states: a signed permutation, checked by
+    # mirror_symmetry itself on the right-hand side (f(Rx) = R f(x) at a perturbed state)
+    y25 = VehicleModel("y25_empty")
+    r = mirror_symmetry(y25)
+    assert r is not None and np.array_equal(r @ r, np.eye(y25.n_state))
+    names = [s[0] for s in y25.state_table()]
+
+    def image(name):
+        k = int(np.nonzero(r[names.index(name)])[0][0])
+        return names[k], r[names.index(name), k]
+
+    assert image("K_primary_ws1_left_x") == ("K_primary_ws1_right_x", 1.0)
+    assert image("K_primary_ws2_right_y") == ("K_primary_ws2_left_y", -1.0)
+    assert image("K_bearer_bogie1_left") == ("K_bearer_bogie1_right", 1.0)
+    assert image("K_pivot_bogie2_yaw") == ("K_pivot_bogie2_yaw", -1.0)
+    assert image("K_pivot_bogie2_pitch") == ("K_pivot_bogie2_pitch", 1.0)
+    assert image("wheelset3_y_rate") == ("wheelset3_y_rate", -1.0)
+    # a wrong sign is caught by the right-hand side: the rule is not taken on trust
+    from railhunt.studies import vehicle_continuation as VC
+
+    # a branch takes the half-period map on its own only where no friction states are exchanged
+    # (branch_mirror: measured on the wagon, docs/continuation.md); asked for, it gets R
+    assert np.array_equal(VC.branch_mirror(y25, True), r)
+    assert VC.branch_mirror(y25, None) is None and VC.branch_mirror(y25, False) is None
+    assert VC.branch_mirror(VehicleModel("cooperrider"), None) is not None
+    monkeypatch.setattr(VC, "MIRRORED", ("y", "roll"))       # yaw left unflipped
+    assert mirror_symmetry(y25) is None
+    with pytest.raises(RailhuntInputError, match="not its own mirror image"):
+        VC.branch_mirror(y25, True)
 
 
 def test_rate_scales_measure_rates_at_the_orbit_frequency(car):
@@ -62,7 +94,7 @@ def test_branch_passes_83_m_s_on_symmetric_orbits(car):
         period = pt.u[-1]
         t, x = sh.run(x0, 0.5 * period, pt.parameter, period / sh.n_steps)
         assert abs(t[-1] - 0.5 * period) < 1e-9
-        assert np.max(np.abs(r[lateral] * x[-1, lateral] - x0[lateral])) < 1e-8
+        assert np.max(np.abs((r @ x[-1])[lateral] - x0[lateral])) < 1e-8
 
 
 @pytest.mark.slow

@@ -95,6 +95,36 @@ def test_wagon_orbit_multipliers_are_resolved(start30):
     assert all(np.min(np.abs(top[1] - m)) < 0.01 for m in top[0][:2]), top
 
 
+def test_the_wagon_is_its_own_mirror_image(wagon, start30):
+    # The symmetric orbits rest on φ(Rx) = R φ(x) for the compiled flow map itself, not only on the
+    # right-hand side that wagon_mirror checks at one state: R flips the lateral states and exchanges
+    # left and right friction states, and over a whole period on the flange cycle at 30 m/s (contact
+    # on both flanges, friction elements slipping and sticking) the map commutes with it to
+    # round-off. The cycle is itself symmetric: half a period on, the wagon is its mirror image.
+    from railhunt.studies.wagon_continuation import wagon_mirror, wagon_shooting
+
+    r = wagon_mirror(wagon)
+    names = [row[0] for row in wagon.state_table()]
+    assert np.array_equal(r @ r, np.eye(len(names)))
+    left, right = names.index("K_primary_ws1_left_y"), names.index("K_primary_ws1_right_y")
+    assert r[left, right] == -1.0 and r[right, left] == -1.0      # exchanged, and along y: flipped
+    left_x, right_x = names.index("K_primary_ws1_left_x"), names.index("K_primary_ws1_right_x")
+    assert r[left_x, right_x] == 1.0
+    assert r[names.index("wheelset1_y"), names.index("wheelset1_y")] == -1.0
+    assert r[names.index("wheelset1_z"), names.index("wheelset1_z")] == 1.0
+    orb, sh = start30.orbit, start30.shooting
+    x = np.stack([orb.state, r @ orb.state])
+    end, status = sh.flow(x, orb.period, 30.0)
+    assert np.all(status == 0)
+    assert np.max(np.abs(end[1] - r @ end[0]) / sh.scale) < 1e-9
+    assert np.max(np.abs(end[1] - end[0]) / sh.scale) > 1.0          # and the two runs differ
+    sym = wagon_shooting(wagon, period=orb.period, scale=sh.scale, residual_scale=sh.residual_scale,
+                         n_steps=sh.n_steps, symmetry=r)
+    # the full orbit converged to 1e-4 of its half amplitudes; on the half map its residual was
+    # 3e-5–8e-5 at 17.25–19 m/s (2026-12-22); an asymmetric cycle's is of order 1
+    assert np.max(np.abs(sym.residual(sym.pack(orb.state, orb.period), 30.0) / sym.f_scale())) < 1e-3
+
+
 def test_wagon_branch_in_the_creep_friction_coefficient(wagon, start30):
     # Continuation in a parameter at a fixed speed (the same code as in the speed): from the 30 m/s
     # cycle, the wheel–rail friction coefficient μ = 0.3 → 0.29. The orbit it reaches is periodic on
@@ -271,6 +301,17 @@ def test_continue_command_writes_branch_and_resumes(tmp_path):
     assert proc.returncode in (0, 1), proc.stderr
     rows2 = (out / "branch.csv").read_text().splitlines()
     assert rows2[1:len(rows)] == rows[1:]
+    assert json.loads((out / "summary.json").read_text())["symmetric_orbits"] is False
+    # --symmetric: the same cycle by the half-period map; the checkpoint's signature differs, so the
+    # run starts afresh instead of resuming the full-period branch
+    proc = run("continue", "--from-speed", 30, "--to", 25, "--max-points", 2, "--symmetric", *hc, "--out", out)
+    assert proc.returncode in (0, 1), proc.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["symmetric_orbits"] is True
+    import xarray as xr
+    with xr.open_dataset(out / "branch.nc") as ds:
+        assert ds.attrs["symmetric_orbits"] == 1
+        assert abs(float(ds["period"][0]) - float(rows[1].split(",")[1])) < 1e-4
 
 
 @pytest.mark.slow

@@ -822,6 +822,7 @@ def continue_command(
     from_hopf: bool = typer.Option(False, "--from-hopf", help="With --vehicle: start at the Hopf point of the stationary run (the linear critical speed, searched from --to up to 250 m/s) instead of a settled cycle; --from-speed is then not used."),
     predictor: Optional[str] = typer.Option(None, "--predictor", help="Y25: the step's predictor, tangent (default: the null vector of the last orbit's Jacobian) or secant (through the last two orbits; the small tread cycle's branch was measured with it)."),
     threads: Optional[int] = typer.Option(None, "--threads", help="Threads over which the runs of a linearisation are spread, at least 1 (default: all cores)."),
+    symmetric: Optional[bool] = typer.Option(None, "--symmetric/--full-period", help="Follow the symmetric cycles x(t + T/2) = R x(t) (R the mirror image) by the half-period map, half the integration per orbit; the settled cycle must be symmetric. --full-period: the whole period, on which a symmetry-breaking bifurcation can be turned at. Default: full period for the Y25 wagon, symmetric with --vehicle where the vehicle and its settled cycle are."),
 ):
     """Branch of hunting cycles by shooting and pseudo-arclength continuation in the speed, or in
     one parameter at a fixed speed (--parameter).
@@ -871,7 +872,7 @@ def continue_command(
         p = _parameters(params, settings, contact)
         wagon_start = {"perturb_y": _perturbation(5.0 if perturb_y is None else perturb_y, p),
                        "stability_tol": 0.02 if stability_tol is None else stability_tol,
-                       **({"predictor": predictor} if predictor else {})}
+                       **({"predictor": predictor} if predictor else {}), "symmetric": bool(symmetric)}
     else:
         model = cli_vehicle.load_model(vehicle, settings, params, contact)
     out = _out_dir(out)
@@ -907,18 +908,18 @@ def continue_command(
             br = vehicle_parameter_branch(model, parameter=parameter, to_value=to, speed=from_speed, log=log, dt=dt,
                                           ds_max=ds_max, tol=1e-5 if tol is None else tol, settle=settle,
                                           max_points=max_points, checkpoint=out / "checkpoint.npz",
-                                          progress=progress, workers=workers)
+                                          progress=progress, workers=workers, symmetric=symmetric)
         elif from_hopf:
             from railhunt.studies.vehicle_continuation import vehicle_hopf_branch
             br = vehicle_hopf_branch(model, to_speed=to, dt=dt, ds_max=ds_max, tol=1e-5 if tol is None else tol,
                                      max_points=max_points, checkpoint=out / "checkpoint.npz", progress=progress,
-                                     workers=workers)
+                                     workers=workers, symmetric=symmetric)
         else:
             from railhunt.studies.vehicle_continuation import vehicle_branch
             br = vehicle_branch(model, from_speed=from_speed, to_speed=to, dt=dt, ds_max=ds_max,
                                 tol=1e-5 if tol is None else tol,
                                 settle=settle, max_points=max_points, checkpoint=out / "checkpoint.npz",
-                                progress=progress, workers=workers)
+                                progress=progress, workers=workers, symmetric=symmetric)
     files = [out / "branch.nc", out / "branch.csv", out / "special_points.csv", out / "summary.json"]
     if br.points:
         write_netcdf_atomic(br.to_xarray(), files[0])

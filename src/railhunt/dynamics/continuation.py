@@ -210,7 +210,8 @@ class Branch:
         ds["special_period"] = ("special", np.array([s.data.get("period", np.nan) for s in sp], dtype=float), {"units": "s"})
         ds["special_message"] = ("special", np.array([s.message for s in sp], dtype=str))
         ds.attrs.update(status=self.status, message=self.message, parameter=pn, wall_s=float(self.wall_s),
-                        n_runs=int(self.n_runs), title="railhunt branch of periodic orbits")
+                        n_runs=int(self.n_runs), title="railhunt branch of periodic orbits",
+                        symmetric_orbits=int(bool(self.extra.get("symmetric", False))))
         return ds
 
     def to_csv(self, path) -> Path:
@@ -250,7 +251,8 @@ class Branch:
                 "parameter_range": [float(np.min(self.parameter)), float(np.max(self.parameter))] if self.points else None,
                 "special_points": [{"kind": s.kind, self.parameter_name: s.parameter, "located": s.located,
                                     "period_s": s.data.get("period"), "message": s.message} for s in self.special],
-                "wall_s": self.wall_s, "n_runs": self.n_runs}
+                "wall_s": self.wall_s, "n_runs": self.n_runs,
+                "symmetric_orbits": bool(self.extra.get("symmetric", False))}
 
     def plot(self, ax=None, observable: str | None = None, **kwargs):
         """Bifurcation diagram: amplitude versus parameter, stable solid, unstable dashed, folds marked."""

@@ -116,6 +116,41 @@ def flow_end_states(rhs, hook, start, check, x0s, period, n_steps, args, out, st
             out[c, :] = np.nan
 
 
+@dataclass(frozen=True)
+class Reflection:
+    """A signed permutation R with R² = I: (R x)_i = sign_i · x_perm_i."""
+    perm: np.ndarray
+    sign: np.ndarray
+
+    def apply(self, x):
+        """R x along the last axis of ``x`` (a state, or one state per row)."""
+        x = np.asarray(x)
+        return self.sign * x[..., self.perm]
+
+    def matrix(self) -> np.ndarray:
+        """R as an (n, n) matrix."""
+        n = self.perm.size
+        r = np.zeros((n, n))
+        r[np.arange(n), self.perm] = self.sign
+        return r
+
+
+def reflection(symmetry, n: int) -> Reflection:
+    """The :class:`Reflection` of ``symmetry``: n values of ±1 (a diagonal R) or an (n, n) signed
+    permutation matrix with R² = I; anything else is a :class:`RailhuntInputError`."""
+    r = np.asarray(symmetry, dtype=float)
+    if r.shape == (n,):
+        r = np.diag(r)
+    wrong = RailhuntInputError(f"symmetry must be {n} values of +1 or -1, or an {n} x {n} signed permutation "
+                               f"matrix R with R @ R = I")
+    if r.shape != (n, n) or not np.all(np.isin(r, (-1.0, 0.0, 1.0))) or np.any(np.count_nonzero(r, axis=1) != 1):
+        raise wrong
+    perm = np.argmax(np.abs(r), axis=1)
+    if np.unique(perm).size != n or not np.array_equal(r @ r, np.eye(n)):
+        raise wrong
+    return Reflection(perm, r[np.arange(n), perm])
+
+
 def usable_cores() -> int:
     """The cores this process may run on (its CPU affinity; ``os.cpu_count()`` where that is unknown)."""
     try:
@@ -364,8 +399,10 @@ class ShootingProblem:
     stop_reasons : dict of int to str, optional
         The model check's stop codes in words (:mod:`railhunt.solver.status`), for the message of a
         failed Newton or continuation step whose run stopped.
-    symmetry : array_like (n,) of ±1, optional
-        A reflection R (diagonal) with f(Rx) = R f(x): the orbits sought are the symmetric ones,
+    symmetry : array_like (n,) of ±1 or (n, n), optional
+        A reflection R with f(Rx) = R f(x) (:func:`reflection`: a diagonal of ±1, or a signed
+        permutation with R² = I, e.g. a mirror image that exchanges left and right friction
+        states): the orbits sought are the symmetric ones,
         x(t + T/2) = R x(t), as fixed points of x0 ↦ R φ(x0, T/2) (module docstring). ``n_steps`` is
         then rounded up to an even number (N/2 steps per half period); the period T stays the unknown.
     """
@@ -386,10 +423,7 @@ class ShootingProblem:
         self.n_steps = int(n_steps)
         self.symmetry = None
         if symmetry is not None:
-            r = np.asarray(symmetry, dtype=float)
-            if r.shape != (int(n_state),) or not np.all(np.abs(r) == 1.0):
-                raise RailhuntInputError(f"symmetry must be {int(n_state)} values of +1 or -1")
-            self.symmetry = r
+            self.symmetry = reflection(symmetry, int(n_state))
             self.n_steps += self.n_steps % 2
         # the shooting map: the flow over T, or over T/2 (then reflected) for symmetric orbits
         self.map_fraction = 1.0 if self.symmetry is None else 0.5
@@ -407,6 +441,8 @@ class ShootingProblem:
             raise RailhuntInputError("fixed state index outside the state vector")
         self.fixed = np.array(fixed, dtype=int)
         self.active = np.array([i for i in range(self.n) if i not in set(fixed)], dtype=int)
+        if self.symmetry is not None and not np.array_equal(np.sort(self.symmetry.perm[self.active]), self.active):
+            raise RailhuntInputError("symmetry exchanges a fixed state with an active one")
         if np.any(self.section.normal[self.fixed] != 0):
             raise RailhuntInputError("the section must not involve a fixed state")
         self.scale = np.ones(self.n) if scale is None else np.broadcast_to(np.asarray(scale, float), (self.n,)).copy()
@@ -471,7 +507,7 @@ class ShootingProblem:
         symmetric problem; and the run statuses."""
         out, status = self._flow(x0s, period * self.map_fraction, p, self.map_steps)
         if self.symmetry is not None:
-            out *= self.symmetry[None, :]
+            out = self.symmetry.apply(out)
         return out, status
 
     def _flow(self, x0s, period: float, p: float, n_steps: int):
@@ -574,7 +610,7 @@ class ShootingProblem:
             end, phi, w = kern(rhs_fn, jac_fn, x0.copy(), period * self.map_fraction, self.map_steps, args)
             w = w * self.map_fraction
             if self.symmetry is not None:
-                end, phi, w = self.symmetry * end, self.symmetry[:, None] * phi, self.symmetry * w
+                end, phi, w = self.symmetry.apply(end), self.symmetry.apply(phi.T).T, self.symmetry.apply(w)
             self.n_runs += 1
             mono = phi[np.ix_(self.active, self.active)]
             d_t = w[self.active]

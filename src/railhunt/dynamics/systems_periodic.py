@@ -8,6 +8,9 @@ Jacobian ``jac(t, x, J, args)`` for the variational equations.
 Systems
 -------
 * :func:`van_der_pol_rhs` — x'' − μ(1 − x²)x' + x = 0; periods by the small- and large-μ series.
+* :func:`coupled_van_der_pol_rhs` — two identical Van der Pol oscillators on a coupling spring k:
+  exchanging them is a symmetry (a permutation, not a sign), whose symmetric orbits are the
+  in-phase and anti-phase cycles, each a Van der Pol cycle in closed form.
 * :func:`hopf_snlc_jac` — the Jacobian of :func:`railhunt.dynamics.systems.hopf_snlc_rhs`.
 * :func:`floquet_test_rhs` — a circle cycle carrying two transverse blocks whose Floquet
   multipliers are known in closed form: a real one through −1 (period doubling) and a complex pair
@@ -83,6 +86,43 @@ def van_der_pol_period_large(mu):
     −(2/3) ln(μ)/μ + O(1/μ).
     """
     return (3.0 - 2.0 * math.log(2.0)) * mu + 3.0 * AIRY_FIRST_ZERO * mu ** (-1.0 / 3.0)
+
+
+@numba.njit(cache=True)
+def coupled_van_der_pol_rhs(t, x, dxdt, args):
+    """Two Van der Pol oscillators on a spring: x_i'' − μ(1 − x_i²)x_i' + x_i = k(x_j − x_i).
+
+    Parameters
+    ----------
+    t : float
+        Time [-].
+    x : ndarray (4,)
+        (x1, v1, x2, v2) [-].
+    dxdt : ndarray (4,)
+        Output.
+    args : tuple (mu, k)
+        μ > 0 and the coupling k [-].
+
+    Notes
+    -----
+    Exchanging the oscillators, R(x1, v1, x2, v2) = (x2, v2, x1, v1), maps solutions onto
+    solutions. Its symmetric orbits x(t + T/2) = R x(t) are the anti-phase cycle x2 = −x1 (the Van
+    der Pol cycle's own x(t + T/2) = −x(t)), on which x1'' − μ(1 − x1²)x1' + (1 + 2k)x1 = 0: with
+    ω² = 1 + 2k and τ = ωt a Van der Pol oscillator of parameter μ/ω, period
+    T = T_vdp(μ/ω)/ω. Those of −R are the in-phase cycle x2 = x1, period T_vdp(μ).
+    """
+    mu = args[0]
+    k = args[1]
+    dxdt[0] = x[1]
+    dxdt[1] = mu * (1.0 - x[0] * x[0]) * x[1] - x[0] + k * (x[2] - x[0])
+    dxdt[2] = x[3]
+    dxdt[3] = mu * (1.0 - x[2] * x[2]) * x[3] - x[2] + k * (x[0] - x[2])
+
+
+def coupled_van_der_pol_antiphase_period(mu, k):
+    """Period of the anti-phase cycle of :func:`coupled_van_der_pol_rhs` by the small-μ series [-]."""
+    omega = math.sqrt(1.0 + 2.0 * k)
+    return van_der_pol_period_small(mu / omega) / omega
 
 
 # ---------------------------------------------------------------------------------------------

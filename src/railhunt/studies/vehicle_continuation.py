@@ -59,35 +59,87 @@ MIRRORED = ("y", "roll", "yaw")
 MIRROR_FIXED_FIRST_ORDER = ("spin_rate",)
 
 
-def mirror_symmetry(model: VehicleModel, rtol: float = 1e-9):
-    """R (n,) of ±1 with f(Rx) = R f(x) for the vehicle's right-hand side, or None.
+def _mirror_name(name: str) -> str:
+    """The name of the state that the mirror image y → −y puts in the place of ``name``: left and
+    right exchanged (e.g. ``K_primary_ws1_left_y`` and ``K_primary_ws1_right_y``)."""
+    parts = name.split("_")
+    swap = {"left": "right", "right": "left"}
+    return "_".join(swap.get(p, p) for p in parts)
 
-    R flips the lateral coordinates (y, roll, yaw and their rates) of every body. None when the
-    vehicle has first-order states that the mirror image would exchange (e.g. the left and right
-    friction states of a Kolsch element: a permutation, not a sign) or when the right-hand side is
-    not equivariant (an asymmetric description): tested at the static equilibrium with every
-    state perturbed at random by a tenth of a typical size.
+
+def mirror_symmetry(model: VehicleModel, rtol: float = 1e-9):
+    """R (n, n), a signed permutation with f(Rx) = R f(x) for the vehicle's right-hand side, or None.
+
+    R flips the lateral coordinates (y, roll, yaw and their rates) of every body and exchanges the
+    states of left and right elements (a friction state K of a Kolsch element along y, or about
+    roll or yaw, also changes sign; along x or z, or of a side bearer, it does not). None when a
+    state named left or right has no partner or when the right-hand side is not equivariant (an
+    asymmetric description, or a state the rule gets wrong): tested at the static equilibrium with
+    every state perturbed at random by a tenth of a typical size.
     """
     kinds = model.state_kinds()
-    r = np.ones(model.n_state)
-    for k, (name, *_rest) in enumerate(model.state_table()):
+    names = [row[0] for row in model.state_table()]
+    where = {n: k for k, n in enumerate(names)}
+    sign = np.ones(model.n_state)
+    perm = np.arange(model.n_state)
+    for k, name in enumerate(names):
+        other = _mirror_name(name)
+        if other not in where:
+            return None
+        perm[k] = where[other]
         base = name[:-5] if name.endswith("_rate") and kinds[k] == 1 else name
-        if kinds[k] == 2:
-            if not any(name.endswith(s) for s in MIRROR_FIXED_FIRST_ORDER):
-                return None
+        if kinds[k] == 2 and any(name.endswith(s) for s in MIRROR_FIXED_FIRST_ORDER):
             continue
         if any(base.endswith("_" + c) for c in MIRRORED):
-            r[k] = -1.0
+            sign[k] = -1.0
+    r = np.zeros((model.n_state, model.n_state))
+    r[np.arange(model.n_state), perm] = sign
     v = 30.0
     x = model.static_equilibrium(speed=v)
     rng = np.random.default_rng(7)
-    typical = np.where(kinds == 0, 1e-3, 1e-2)
+    typical = np.where(kinds == 0, 1e-3, np.where(kinds == 1, 1e-2, 1e2))
     x = x + 0.1 * typical * rng.standard_normal(x.size)
     f = model.rhs(0.0, x, speed=v)
-    fr = model.rhs(0.0, r * x, speed=v)
-    if not np.all(np.abs(fr - r * f) <= rtol * (np.abs(f) + np.abs(fr)) + 1e-12):
+    fr = model.rhs(0.0, r @ x, speed=v)
+    if not np.all(np.abs(fr - r @ f) <= rtol * (np.abs(f) + np.abs(fr)) + 1e-12):
         return None
     return r
+
+
+def branch_mirror(model: VehicleModel, symmetric: bool | None):
+    """R for a branch of symmetric orbits, or None for the full period.
+
+    ``symmetric`` True: :func:`mirror_symmetry`, an input error if there is none; False: None;
+    None (automatic): R where the vehicle is its own mirror image and has no dry-friction states
+    (first-order states that R moves). On the Y25 wagon, whose Kolsch elements R exchanges left
+    for right, the symmetric branch from 20 m/s stopped at 17.83 m/s, 0.65 m/s above the fold
+    that the full-period branch reaches (its corrector derailed at steps the full period takes;
+    measured 2026-12-22, docs/continuation.md), so there the full period is the default.
+    """
+    if symmetric is False:
+        return None
+    mirror = mirror_symmetry(model)
+    if symmetric and mirror is None:
+        raise RailhuntInputError(f"{model.name} is not its own mirror image: no symmetric orbits to follow")
+    if symmetric is None and mirror is not None:
+        moved = np.argmax(np.abs(mirror), axis=1) != np.arange(model.n_state)
+        if np.any(moved & (model.state_kinds() == 2)):
+            return None
+    return mirror
+
+
+def symmetric_counterpart(full: ShootingProblem, orbit, sym: ShootingProblem, p: float, *, tol: float,
+                          max_iter: int = 25):
+    """The orbit of the half-period map ``sym`` from the converged full-period ``orbit`` at ``p``,
+    and whether it is the same cycle: converged, with the bodies' lateral positions (the
+    observables of ``full``) within 1 % of their scales (the contact states ring at their own
+    frequency and differ between the two maps by ~2 % of their small half amplitude; measured on
+    the Cooperrider car at 83.6 m/s: 15 µm in wheelset 1, 2e-3 of its motion)."""
+    orbit_s = find_periodic_orbit(sym, orbit.state, orbit.period, p, tol=tol, max_iter=max_iter)
+    obs = full.obs_matrix
+    same = orbit_s.status == "ok" and float(np.max(np.abs(obs @ (orbit_s.state - orbit.state))
+                                                   / (np.abs(obs) @ full.scale))) < 1e-2
+    return orbit_s, bool(same)
 
 
 def rate_scales(model: VehicleModel, scale, period: float) -> np.ndarray:
@@ -153,9 +205,9 @@ def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, s
     two speeds) or after ``max_points``.
 
     ``symmetric``: follow the symmetric orbits x(t + T/2) = R x(t) by the half-period map (default:
-    whenever the vehicle is its own mirror image, :func:`mirror_symmetry`, and the settled cycle is
-    symmetric); False: the full period, on which a symmetry-breaking bifurcation is a singular
-    point where the continuation may turn onto an asymmetric branch.
+    whenever :func:`branch_mirror` gives R and the settled cycle is symmetric; True: the settled
+    cycle must be symmetric); False: the full period, on which a symmetry-breaking bifurcation is
+    a singular point where the continuation may turn onto an asymmetric branch.
 
     ``locate_floquet``: locate every multiplier crossing by regula falsi (else the speed is
     interpolated between the two points). Measured on the Cooperrider car: below 83 m/s, where its
@@ -214,9 +266,7 @@ def _follow(model, *, speed, axis, p0, p1, p_min, p_max, settle, dt, ds, ds_max,
     x0, period = orbit_from_trajectory(r.t[last], r.states[last], sec, direction=1)
     half = 0.5 * np.ptp(r.states[last], axis=0)
     scale = np.maximum(half, 1e-4)
-    mirror = mirror_symmetry(model) if symmetric is not False else None
-    if symmetric and mirror is None:
-        raise RailhuntInputError(f"{model.name} is not its own mirror image: no symmetric orbits to follow")
+    mirror = branch_mirror(model, symmetric)
     # the orbit of the full period first: the guess interpolated between output samples misplaces
     # the wheelsets' contact ringing, from which Newton on the half-period map may stall
     sh = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt, workers=workers,
@@ -225,13 +275,7 @@ def _follow(model, *, speed, axis, p0, p1, p_min, p_max, settle, dt, ds, ds_max,
     if orbit.status == "ok" and mirror is not None:
         sym = vehicle_shooting(model, period=period, section_state=section_state, scale=scale, dt=r.dt,
                                workers=workers, symmetry=mirror, parameter=axis)
-        orbit_s = find_periodic_orbit(sym, orbit.state, orbit.period, float(p0), tol=tol, max_iter=25)
-        # the same cycle: the bodies' lateral positions agree (the contact states ring at their
-        # own frequency and differ between the two maps by ~2 % of their small half amplitude;
-        # measured at 83.6 m/s: 15 µm in wheelset 1, 2e-3 of its motion)
-        obs = sh.obs_matrix
-        same = orbit_s.status == "ok" and float(np.max(np.abs(obs @ (orbit_s.state - orbit.state))
-                                                       / (np.abs(obs) @ scale))) < 1e-2
+        orbit_s, same = symmetric_counterpart(sh, orbit, sym, float(p0), tol=tol)
         if same:                # the settled cycle is the symmetric one
             sh, orbit = sym, orbit_s
         elif symmetric:
@@ -307,9 +351,7 @@ def vehicle_hopf_branch(model: VehicleModel, *, to_speed: float, v_lo: float | N
     section_state = f"{max(names, key=lambda n: q[model.index(n)])}_rate"
     dt = dt or H.auto_step(model, hopf.parameter)
     scale = hopf_scales(model, hopf)
-    mirror = mirror_symmetry(model) if symmetric is not False else None
-    if symmetric and mirror is None:
-        raise RailhuntInputError(f"{model.name} is not its own mirror image: no symmetric orbits to follow")
+    mirror = branch_mirror(model, symmetric)
     sh = vehicle_shooting(model, period=hopf.period, section_state=section_state, scale=scale, dt=dt,
                           workers=workers, symmetry=mirror)
     signature = json.dumps({"vehicle": model.description.source, "hopf": hopf.parameter, "to": to_speed, "tol": tol,

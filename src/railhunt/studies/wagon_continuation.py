@@ -44,7 +44,7 @@ from railhunt.dynamics.periodic import (NEUTRAL_FRICTION_RCOND, PeriodicOrbit, S
 from railhunt.studies.simulate import BODIES, simulate
 from railhunt.studies.model_parameter import shooting_axis, wagon_parameter
 from railhunt.studies.vehicle_hunting import stop_reasons
-from railhunt.studies.vehicle_continuation import SPEED_SCALE, split_start
+from railhunt.studies.vehicle_continuation import SPEED_SCALE, branch_mirror, split_start, symmetric_counterpart
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
@@ -53,7 +53,7 @@ from railhunt.vehicle.wagon import WagonModel
 
 __all__ = ["CONTINUATION_CONTACT", "SMALL_CYCLE_START", "continuation_wagon", "wagon_start", "body_observables",
            "wagon_shooting", "resumed_shooting", "corrector_settings", "wagon_start_orbit", "wagon_branch",
-           "wagon_parameter_branch", "wagon_section", "WAGON_SECTION_STATE"]
+           "wagon_parameter_branch", "wagon_section", "wagon_mirror", "WAGON_SECTION_STATE"]
 
 #: The phase condition: this state through zero, upwards — bogie 1 crossing the track centre.
 #: Not its lateral velocity through zero (the extreme of the motion): there the leading wheels are
@@ -176,7 +176,8 @@ def residual_scales(scale, jitter, tol: float) -> np.ndarray:
 def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str | None = None,
                    dt: float | None = None, fd: str = "forward", stability_tol: float = 0.02,
                    speed_scale: float = SPEED_SCALE, workers: int = 1, residual_scale=None,
-                   parameter=None, n_steps: int | None = None, arclength_scale=None) -> ShootingProblem:
+                   parameter=None, n_steps: int | None = None, arclength_scale=None,
+                   symmetry=None) -> ShootingProblem:
     """The shooting problem of the wagon's hunting cycles, parameter the speed V [m/s].
 
     Parameters
@@ -211,6 +212,10 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
     arclength_scale : ndarray (n_state,), optional
         Scales of the unknowns in the arclength (default ``residual_scale``); a resumed branch
         passes those of the run it resumes.
+    symmetry : ndarray (n_state, n_state), optional
+        The wagon's mirror image R (:func:`~railhunt.studies.vehicle_continuation.mirror_symmetry`):
+        the symmetric orbits x(t + T/2) = R x(t) by the half-period map (half the integration per
+        run); ``n_steps`` is then the steps of the whole period.
     """
     method, dt = flow_defaults(model, method, dt)
     table = _state_table(model)
@@ -232,7 +237,15 @@ def wagon_shooting(model: WagonModel, *, period: float, scale=None, method: str 
                            parameter_name=p_name, parameter_unit=p_unit, observables=body_observables(model),
                            stability_tol=stability_tol, residual_scale=residual_scale,
                            arclength_scale=arclength_scale,
-                           stop_reasons=stop_reasons(model), lstsq_rcond=NEUTRAL_FRICTION_RCOND)
+                           stop_reasons=stop_reasons(model), lstsq_rcond=NEUTRAL_FRICTION_RCOND,
+                           symmetry=symmetry)
+
+
+def wagon_mirror(model: WagonModel) -> np.ndarray:
+    """The wagon's mirror image R (n_state, n_state): lateral states flipped, left and right
+    elements exchanged (:func:`~railhunt.studies.vehicle_continuation.mirror_symmetry`, which
+    checks f(Rx) = R f(x) on the wagon's right-hand side)."""
+    return branch_mirror(model, True)
 
 
 def resumed_shooting(model: WagonModel, extra: dict, *, method: str | None = None, dt: float | None = None,
@@ -244,7 +257,8 @@ def resumed_shooting(model: WagonModel, extra: dict, *, method: str | None = Non
     return wagon_shooting(model, period=extra["period0"], scale=np.array(extra["scale"]), method=method, dt=dt,
                           fd=fd, stability_tol=stability_tol, workers=workers,
                           residual_scale=np.array(extra.get("residual_scale", extra["scale"])), parameter=parameter,
-                          n_steps=extra.get("n_steps"), arclength_scale=extra.get("arclength_scale"))
+                          n_steps=extra.get("n_steps"), arclength_scale=extra.get("arclength_scale"),
+                          symmetry=wagon_mirror(model) if extra.get("symmetric") else None)
 
 
 def corrector_settings(broyden_iter: int = -1) -> dict:
@@ -288,14 +302,15 @@ class WagonStart:
 def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float = 20.0, method: str | None = None,
                       dt: float | None = None, tol: float = 1e-3, max_iter: int = 15, fd: str = "forward",
                       perturb_y: float = 0.005, stability_tol: float = 0.02, workers: int = 1,
-                      x0=None) -> WagonStart:
+                      x0=None, symmetric: bool = False) -> WagonStart:
     """Settle the wagon at ``speed`` and converge its cycle by Newton's method.
 
     The settling run uses the flow map's own integrator and step (its samples are states of the
     same discrete map); its section crossings over the second half of ``settle`` give the start
     point, the period and the jitter that sets the residual scales (:func:`residual_scales`).
     ``x0``: start state of the settling run (default: the centred wagon with its wheelsets
-    displaced by ``perturb_y`` [m]).
+    displaced by ``perturb_y`` [m]). ``symmetric``: the converged cycle is then converged again
+    on the half-period map (:func:`wagon_mirror`); a cycle that is not symmetric is an input error.
     """
     method, dt = flow_defaults(model, method, dt)
     r = _settle(model, speed, settle, method, dt, perturb_y=perturb_y, x0=x0, what="start the branch")
@@ -323,6 +338,15 @@ def wagon_start_orbit(model: WagonModel, speed: float = 30.0, *, settle: float =
     guess, best = min(guesses)
     x_start = xc[best].copy()
     orbit = find_periodic_orbit(sh, x_start, period, float(speed), tol=tol, max_iter=max_iter)
+    if symmetric and orbit.status == "ok":
+        sym = wagon_shooting(model, period=period, scale=scale, method=method, dt=dt, fd=fd,
+                             stability_tol=stability_tol, workers=workers, residual_scale=sh.residual_scale,
+                             n_steps=sh.n_steps, symmetry=wagon_mirror(model))
+        orbit_s, same = symmetric_counterpart(sh, orbit, sym, float(speed), tol=tol, max_iter=max_iter)
+        if not same:
+            raise RailhuntInputError(f"the cycle at {speed:g} m/s is not symmetric, x(t + T/2) != R x(t): "
+                                     f"{orbit_s.message}")
+        sh, orbit = sym, orbit_s
     return WagonStart(orbit, sh, r.message, guess, period, jitter,
                       float(np.std(np.diff(tc))) if tc.size >= 3 else math.nan)
 
@@ -333,7 +357,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
                  tol: float | None = None, settle: float = 20.0, checkpoint=None, progress=None, fd: str = "forward",
                  locate: bool = True, predictor: str = "tangent", max_turn_deg: float = 60.0,
                  stability_tol: float = 0.02, broyden_iter: int = -1, workers: int = 1, x0=None,
-                 enter_speed: float | None = None, perturb_y: float = 0.005) -> Branch:
+                 enter_speed: float | None = None, perturb_y: float = 0.005, symmetric: bool = False) -> Branch:
     """The branch of hunting cycles from the large cycle at ``from_speed`` towards ``to_speed``.
 
     The continuation turns at the folds; it stops when the speed leaves [min, max] of the two
@@ -396,6 +420,10 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
         itself only to ~30 %, and the trivial multiplier comes out 0.98–1.04 depending on the
         step). On the small tread cycle the multipliers are resolved to ~5e-4 (the trivial one
         within 4e-4 of 1, forward and central differences within 1e-4 of each other): 2e-3 there.
+    symmetric : bool
+        Follow the symmetric orbits x(t + T/2) = R x(t) by the half-period map (:func:`wagon_mirror`:
+        half the integration per run, and a symmetry-breaking bifurcation is passed instead of
+        turned at); the settled cycle must be symmetric. Default False: the whole period.
     """
     for name, v in (("from_speed", from_speed), ("to_speed", to_speed)):
         if not (np.isfinite(v) and v > 0):
@@ -406,7 +434,7 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
                    ds=ds, ds_max=ds_max, ds_min=ds_min, max_points=max_points, tol=tol, settle=settle,
                    checkpoint=checkpoint, progress=progress, fd=fd, locate=locate, predictor=predictor,
                    max_turn_deg=max_turn_deg, stability_tol=stability_tol, broyden_iter=broyden_iter,
-                   workers=workers, x0=x0, enter_speed=enter_speed, perturb_y=perturb_y)
+                   workers=workers, x0=x0, enter_speed=enter_speed, perturb_y=perturb_y, symmetric=symmetric)
 
 
 def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: str, to_value: float,
@@ -445,7 +473,7 @@ def wagon_parameter_branch(params: WagonParameters | None = None, *, parameter: 
 def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0, ds_max=20.0, ds_min=0.05,
             max_points=60, tol=None, settle=20.0, checkpoint=None, progress=None, fd="forward", locate=True,
             predictor="tangent", max_turn_deg=60.0, stability_tol=0.02, broyden_iter=-1, workers=1, x0=None,
-            enter_speed=None, perturb_y=0.005) -> Branch:
+            enter_speed=None, perturb_y=0.005, symmetric=False) -> Branch:
     """:func:`wagon_branch` in the speed (``axis`` None) or :func:`wagon_parameter_branch` in the
     :class:`~railhunt.studies.model_parameter.ModelParameter` ``axis``, from p0 towards p1."""
     if enter_speed is not None and not (np.isfinite(enter_speed) and enter_speed > 0):
@@ -461,7 +489,8 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
                             "dt": dt, "tol": tol, "fd": fd, "settle": settle,
                             "x0": None if x0 is None else np.asarray(x0, float).tolist(),
                             "enter_speed": enter_speed, "perturb_y": perturb_y,
-                            "stability_tol": stability_tol, **where}, sort_keys=True)
+                            "stability_tol": stability_tol, **where,
+                            **({"symmetric": True} if symmetric else {})}, sort_keys=True)
     restored = Branch.load_checkpoint(checkpoint, signature) if checkpoint else None
     name, unit = ("speed", "m/s") if axis is None else (axis.name, axis.name_unit)
     if restored is not None and restored.points and "scale" in restored.extra:
@@ -477,7 +506,7 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
                          what="enter the large cycle").states[-1]
         start = wagon_start_orbit(model, speed, settle=settle, method=method, dt=dt, fd=fd, tol=tol,
                                   max_iter=25, stability_tol=stability_tol, workers=workers, x0=x0,
-                                  perturb_y=perturb_y)
+                                  perturb_y=perturb_y, symmetric=symmetric)
         if start.orbit.status != "ok":
             return Branch(status="failed", message=f"failed: the start orbit at {speed:g} m/s did not converge "
                                                    f"(guess residual {start.guess_residual:.3g}): {start.orbit.message}",
@@ -486,7 +515,8 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
         if axis is not None:        # the same map, its parameter the axis instead of the speed
             sh = wagon_shooting(model, period=start.period_guess, scale=sh.scale, method=method, dt=dt, fd=fd,
                                 stability_tol=stability_tol, workers=workers, residual_scale=sh.residual_scale,
-                                parameter=axis, n_steps=sh.n_steps)
+                                parameter=axis, n_steps=sh.n_steps,
+                                symmetry=wagon_mirror(model) if symmetric else None)
             orbit = replace(orbit, parameter=axis.start)
         extra = {"scale": sh.scale.tolist(), "residual_scale": sh.residual_scale.tolist(),
                  "period0": start.period_guess, "settle": start.settle_message,
@@ -495,7 +525,7 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
                  # scales come after it is built), a parameter branch's in the residual scales: a
                  # resumed branch keeps its own (before, it took the residual scales, and the first
                  # step of a resumed small-cycle branch derailed where the run it resumed did not)
-                 "arclength_scale": sh.arclength_scale.tolist(), **where}
+                 "arclength_scale": sh.arclength_scale.tolist(), "symmetric": bool(symmetric), **where}
     br = continue_periodic_orbits(sh, orbit, checkpoint=checkpoint, signature=signature, restored=restored,
                                   extra=extra, direction=1 if p1 > p0 else -1, ds=ds, ds_max=ds_max,
                                   ds_min=ds_min, p_min=min(p0, p1), p_max=max(p0, p1),
