@@ -553,7 +553,127 @@ def test_symmetric_orbits_under_an_exchange_of_two_oscillators():
     c = find_periodic_orbit(full, a.state, a.period, mu, tol=1e-11)
     assert c.status == "ok" and abs(c.period - a.period) < 1e-9
     assert np.max(np.abs(np.sort_complex(a.multipliers) - np.sort_complex(c.multipliers))) < 1e-6
+    # the symmetric problem's whole period: the symmetric orbit is its root, its monodromy the half
+    # map's squared; the symmetric problem itself is left as it was
+    whole = anti.whole_period()
+    u = anti.pack(a.state, a.period)
+    assert whole.symmetry is None and anti.symmetry is not None and whole.n_steps == anti.n_steps
+    assert np.max(np.abs(whole.residual(u, mu))) < 1e-9
+    assert np.max(np.abs(whole.linearize(u, mu).monodromy - anti.linearize(u, mu).monodromy)) < 1e-5
+    assert anti.map_fraction == 0.5 and whole.map_fraction == 1.0
 
+
+class TwoUnknowns:
+    """Two unknowns and a parameter p, unit scales, runs counted (the test problems below)."""
+
+    m = 2
+    parameter_scale = 1.0
+    parameter_name, parameter_unit = "p", "-"
+    n_runs = 0
+
+    def u_scale(self, period_scale):
+        return np.ones(2)
+
+    def f_scale(self):
+        return np.ones(2)
+
+
+class WrongSlopeProblem(TwoUnknowns):
+    """F(u, p) = (u₁ − p², u₂ − sin p) with its Jacobian's u-block given as −0.2 I instead of I
+    (``wrong``): the chord iteration from any predictor then multiplies its error by 6 and fails, as
+    the half-period map's chord does in the wagon's friction states. With ``wrong=False`` the same
+    roots and the right Jacobian."""
+
+    def __init__(self, wrong):
+        self.wrong = wrong
+        self.n_runs = 0
+
+    def residual(self, u, p):
+        self.n_runs += 1
+        return np.array([u[0] - p * p, u[1] - math.sin(p)])
+
+    def linearize(self, u, p):
+        f_u = (-0.2 if self.wrong else 1.0) * np.eye(2)
+        return SimpleNamespace(residual=self.residual(u, p), f_u=f_u, f_p=np.array([-2 * p, -math.cos(p)]), ok=True)
+
+
+def test_a_failed_step_is_retried_on_a_problem_with_the_same_roots():
+    kw = dict(direction=1, ds=0.1, ds_min=1e-3, ds_max=0.2, p_min=0.0, p_max=1.0, max_points=40, tol=1e-10,
+              broyden_iter=-1, max_corrector=30, jump_corners=False, predictor="secant")
+    u0, p0 = np.array([0.04, math.sin(0.2)]), 0.2
+    alone = continue_branch(WrongSlopeProblem(True), u0, p0, **kw)
+    assert alone.status == "failed" and len(alone.points) == 1
+    other = WrongSlopeProblem(False)
+    br = continue_branch(WrongSlopeProblem(True), u0, p0, retry_problem=other, **kw)
+    assert br.status == "ok" and "left the range" in br.message, br.message
+    assert f"{len(br.points) - 1} step(s) converged on the whole period" in br.message     # every step
+    for pt in br.points:            # roots of the branch's own problem, along the curve
+        assert abs(pt.u[0] - pt.parameter ** 2) < 1e-10 and abs(pt.u[1] - math.sin(pt.parameter)) < 1e-10
+    assert br.points[-1].parameter > 0.5
+    assert br.n_runs >= other.n_runs > 0          # the retry problem's runs are counted
+
+
+class OffsetSlopeProblem(TwoUnknowns):
+    """F(u, p) = (u₁² + p, u₂ − 5 u₁): a fold at p = 0, u = 0, the multiplier exp(u₁ + shift)
+    through +1 at u₁ = −shift. The linearisation reports ∂F₁/∂u₁ = 2 u₁ + 2 (2 u₁ the true one), so
+    the tangent's parameter component −(2 u₁ + 2) keeps its sign for u₁ > −1 (as on the wagon's
+    half-period map, whose tangents miss the fold); the chord corrector still converges."""
+
+    def __init__(self, shift):
+        self.shift = shift
+        self.n_runs = 0
+
+    def residual(self, u, p):
+        self.n_runs += 1
+        return np.array([u[0] ** 2 + p, u[1] - 5.0 * u[0]])
+
+    def linearize(self, u, p):
+        return SimpleNamespace(residual=self.residual(u, p), f_u=np.array([[2.0 * u[0] + 2.0, 0.0], [-5.0, 1.0]]),
+                               f_p=np.array([1.0, 0.0]), ok=True, mu=math.exp(u[0] + self.shift))
+
+    def spectrum(self, lin):
+        return np.array([lin.mu])
+
+
+def test_a_fold_is_found_where_a_multiplier_crosses_one_as_the_parameter_turns():
+    from railhunt.dynamics.continuation import FOLD_BY_TURN
+
+    kw = dict(direction=-1, ds=0.1, ds_max=0.3, ds_min=1e-4, p_min=-1.5, p_max=1.0, max_points=40, tol=1e-10,
+              jump_corners=False)
+    u0 = np.array([-0.5, -2.5])
+    br = continue_branch(OffsetSlopeProblem(0.0), u0, -0.25, **kw)
+    assert br.status == "ok", br.message
+    us = np.array([pt.u[0] for pt in br.points])
+    assert us[0] < 0 < us[-1]                                       # the branch went round the fold
+    assert all(pt.tangent[-1] < 0 for pt in br.points)              # and the tangents did not see it
+    assert [s.kind for s in br.special] == ["fold"], br.special
+    fold = br.special[0]
+    assert fold.message.startswith(FOLD_BY_TURN) and abs(fold.parameter) < 1e-4
+    assert br.points[fold.index].parameter < 0 and not br.points[fold.index + 1].stable
+    # the multiplier through +1 away from the turn stays a branch point
+    other = continue_branch(OffsetSlopeProblem(0.3), u0, -0.25, **kw)
+    kinds = [s.kind for s in other.special]
+    assert kinds == ["branch_point"], kinds
+    assert abs(other.special[0].parameter + 0.09) < 0.03            # p = −u₁² at u₁ = −0.3
+
+
+def test_a_crossing_undone_at_the_next_point_is_dropped_with_its_undoing():
+    from railhunt.dynamics.continuation import BranchPoint, SpecialPoint
+
+    def branch(counts, crossings):
+        br = Branch(parameter_name="p", parameter_unit="-")
+        for k, n in enumerate(counts):
+            br.points.append(BranchPoint(float(k), np.zeros(1), np.zeros(2), 1.0, 1, 0.0, 1.0, np.zeros(0), n == 0, n))
+        br.special = [SpecialPoint(kind, k, k + 0.5, np.zeros(1), False, math.nan) for kind, k in crossings]
+        return br
+
+    # one orbit with a multiplier outside: both crossings are noise; a real loss of stability stays
+    br = branch([0, 0, 1, 0, 0, 0, 1, 1, 1], [("branch_point", 1), ("branch_point", 2), ("torus", 5)])
+    assert br.drop_isolated_crossings() == 2
+    assert [(s.kind, s.index) for s in br.special] == [("torus", 5)]
+    # a fold from the tangents stays even where the count flickers
+    br = branch([0, 0, 1, 0, 0], [("fold", 1), ("branch_point", 2)])
+    assert br.drop_isolated_crossings() == 1 and [s.kind for s in br.special] == ["fold"]
 
 def test_symmetry_input_errors():
     from railhunt.errors import RailhuntInputError

@@ -26,7 +26,12 @@ Special points between two consecutive points:
 * fold: the parameter component of the tangent changes sign; located by Newton's method on the
   minimally extended system F = 0, g = 0, where g is the bordered-matrix test function of F_u
   (Govaerts, "Numerical Methods for Bifurcations of Dynamical Equilibria", 2000, §3.2–3.3;
-  ∂g/∂z = −wᵀ F_uz v, with F_uz v by differences of the linearisation along v);
+  ∂g/∂z = −wᵀ F_uz v, with F_uz v by differences of the linearisation along v). Also a fold: a
+  real multiplier through +1 within a point of where the parameter's steps change sign (a fold of
+  cycles is both; Kuznetsov 2004, §5.3), for a branch whose tangents are not to be trusted there
+  (measured on the wagon's half-period map, docs/continuation.md: sticking friction states make
+  F_z nearly rank-deficient twice over, and the tangent's parameter component stays negative past
+  the turn);
 * period doubling: a real multiplier crosses −1; torus (Neimark–Sacker): a complex pair crosses the
   unit circle; located by the Illinois regula falsi on the test function along the branch's
   arclength, each trial point corrected onto the branch (Kuznetsov 2004, §10.3).
@@ -76,6 +81,10 @@ class BranchPoint:
     stable: bool
     n_unstable: int
     data: dict = field(default_factory=dict)
+
+
+#: message of a fold found by a real multiplier through +1 where the parameter turns (:func:`_detect`)
+FOLD_BY_TURN = "detected: a real multiplier crosses +1 where the parameter turns"
 
 
 @dataclass
@@ -146,16 +155,25 @@ class Branch:
         """Remove multiplier crossings that the next point undoes (noise of the multipliers).
 
         A period doubling, torus or branch point between points k and k + 1 counts only when point
-        k + 2 keeps the number of unstable multipliers of point k + 1; folds and Hopf points stay.
+        k + 2 keeps the number of unstable multipliers of point k + 1; so does a fold found by its
+        multiplier (:data:`FOLD_BY_TURN`; not one passed by a jump, whose other leg was found at a
+        fixed parameter). The crossing back, between k + 1 and k + 2 when point
+        k + 1 alone differs from both neighbours, goes too. Other folds and Hopf points stay.
         Returns how many were dropped.
         """
+        n = [pt.n_unstable for pt in self.points]
+
+        def isolated(j):            # point j alone differs from both neighbours
+            return 0 < j < len(n) - 1 and n[j - 1] == n[j + 1] != n[j]
+
         keep, n_drop = [], 0
         for s in self.special:
             k = s.index
-            if s.kind in ("period_doubling", "torus", "branch_point") and 0 <= k and k + 2 < len(self.points):
-                if self.points[k + 2].n_unstable != self.points[k + 1].n_unstable:
-                    n_drop += 1
-                    continue
+            by_crossing = (s.kind in ("period_doubling", "torus", "branch_point")
+                           or (s.message.startswith(FOLD_BY_TURN) and "passed by a jump" not in s.message))
+            if by_crossing and 0 <= k and ((k + 2 < len(n) and n[k + 2] != n[k + 1]) or isolated(k)):
+                n_drop += 1
+                continue
             keep.append(s)
         self.special = keep
         return n_drop
@@ -701,7 +719,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                     progress: Callable | None = None, first_special: SpecialPoint | None = None,
                     predictor: str = "tangent", max_corrector: int = 12, broyden_iter: int = 6,
                     fast_iter: int = 4, slow_iter: int = 7, locate_floquet: bool = True,
-                    jump_corners: bool = True) -> Branch:
+                    jump_corners: bool = True, retry_problem=None) -> Branch:
     """Follow the branch through (u0, p0) by pseudo-arclength continuation.
 
     Parameters
@@ -762,6 +780,11 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         a stick–slip transition makes one, cannot be turned by pseudo-arclength steps of any size.
         A leg found so is recorded as a fold "passed by a jump"; the next failure right after a
         jump ends the branch (it would jump back).
+    retry_problem : optional
+        A problem with the same unknowns whose roots include this one's (the whole period of a
+        symmetric shooting problem, :meth:`ShootingProblem.whole_period`): a step whose corrector
+        fails is corrected on it from the same predictor, then on this problem from there, before
+        the step is halved.
 
     Returns
     -------
@@ -774,7 +797,12 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
     sc = _Scaled(problem, period_scale)
     spectrum = getattr(problem, "spectrum", None)
     point_data = getattr(problem, "point_data", None)
-    n_runs0 = getattr(problem, "n_runs", 0)
+    retry = None if retry_problem is None else _Retry(_Scaled(retry_problem, period_scale))
+
+    def n_runs():
+        return getattr(problem, "n_runs", 0) + (retry.runs() if retry else 0)
+
+    n_runs0 = n_runs()
     cos_turn = math.cos(math.radians(max_turn_deg))
     stab_tol = _stability_tol(problem)
 
@@ -854,6 +882,8 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
             progress({"parameter": p_now, "step": ds, "residual": branch.points[-1].residual,
                       "points": len(branch.points)})
         cor = _correct(sc, z, t, ds, fz, tol=tol, max_iter=max_corrector, broyden_iter=broyden_iter)
+        if not cor.ok and retry is not None:
+            cor = retry.correct(sc, z, t, ds, fz, cor, tol=tol, max_iter=max_corrector, broyden_iter=broyden_iter)
         accepted = False
         why = cor.message
         if cor.ok:
@@ -920,7 +950,7 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         elif cor.iterations > slow_iter:
             ds = max(ds * 0.7, ds_min)
         branch.wall_s = prev_wall + time.perf_counter() - wall0
-        branch.n_runs = getattr(problem, "n_runs", 0) - n_runs0
+        branch.n_runs = n_runs() - n_runs0
         if on_point:
             on_point(branch)
         if end == "hopf":
@@ -932,15 +962,58 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
             break
     branch.status = status
     n_f = len(branch.folds())
+    if retry is not None and retry.rescued:
+        message += (f"; {retry.rescued} step(s) converged on the whole period after the half-period map's "
+                    f"corrector failed")
     if status == "ok":
         branch.message = f"ok: {len(branch.points)} points, {n_f} fold(s); {message}"
     else:
         branch.message = message
     branch.wall_s = prev_wall + time.perf_counter() - wall0
-    branch.n_runs = getattr(problem, "n_runs", 0) - n_runs0
+    branch.n_runs = n_runs() - n_runs0
     if on_point:
         on_point(branch)
     return branch
+
+
+class _Retry:
+    """A failed step corrected again on another problem with the same unknowns whose roots include
+    the branch's (:func:`continue_branch`, ``retry_problem``).
+
+    Measured on the wagon's symmetric orbits (docs/continuation.md, "Symmetric orbits"): from
+    predictors where the half-period map's chord iteration stalls in friction states, the whole
+    period's converges, onto an orbit that is a root of the half map too.
+    """
+
+    def __init__(self, sc: _Scaled):
+        self.sc = sc
+        self.base = None            # (z, Jacobian) of the base point on the other problem
+        self.rescued = 0
+
+    def runs(self) -> int:
+        return getattr(self.sc.pb, "n_runs", 0)
+
+    def correct(self, sc: _Scaled, z, t, sigma, fz_own, failed: _Correction, *, tol, max_iter,
+                broyden_iter) -> _Correction:
+        if self.base is None or not np.array_equal(self.base[0], z):
+            lin, _, fz = self.sc.linearize(z)
+            if not lin.ok:
+                return failed
+            self.base = (z.copy(), fz)
+        other = _correct(self.sc, z, t, sigma, self.base[1], tol=tol, max_iter=max_iter, broyden_iter=broyden_iter)
+        if not other.ok:
+            return failed
+        # polish on the branch's own problem from there, on the same hyperplane (its base moved by
+        # −σ t), with the base point's Jacobian of that problem
+        own = _correct(sc, other.z - sigma * t, t, sigma, fz_own, tol=tol, max_iter=max_iter,
+                       broyden_iter=broyden_iter)
+        if not own.ok:
+            return _Correction(own.z, False, own.iterations, own.residual, own.fresh_jacobians,
+                               f"{failed.message}; converged on the whole period, but not again on the "
+                               f"half-period map ({own.message})")
+        self.rescued += 1
+        return _Correction(own.z, True, other.iterations + own.iterations, own.residual,
+                           failed.fresh_jacobians + other.fresh_jacobians + own.fresh_jacobians)
 
 
 def _jump_across(sc: _Scaled, z_a, z_b, *, tol, max_iter=10, other_leg=None):
@@ -1061,8 +1134,17 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
     if spectrum is None or not (a.spectrum.size and b.spectrum.size):
         return None
     for kind, j in _classify(a.spectrum, b.spectrum, _stability_tol(problem)):
-        if kind == "branch_point" and branch.special and branch.special[-1].kind == "fold" and branch.special[-1].index == k:
+        if kind == "branch_point" and any(s.kind == "fold" and k - 2 <= s.index <= k for s in branch.special):
             continue        # the multiplier through +1 of the fold itself
+        if kind == "branch_point":
+            turn = _parameter_turn(branch, k, sc)
+            if turn is not None:
+                branch.special.append(SpecialPoint(
+                    "fold", k, turn, b.u.copy(), False, math.nan, complex(1.0),
+                    f"{FOLD_BY_TURN} (the tangents' parameter components do not change sign; parameter "
+                    f"from the parabola through the three points about the turn)",
+                    {"period": float(b.data["period"])} if "period" in b.data else {}))
+                continue
         mu_ref = [a.spectrum[j]]
 
         def psi(sigma, kind=kind):
@@ -1105,6 +1187,33 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
             except Exception:
                 sp.data = {}
         branch.special.append(sp)
+    return None
+
+
+def _parameter_turn(branch, k: int, sc) -> float | None:
+    """The turning value of the parameter when its steps change sign at point k − 1 or k (the
+    points up to k + 1 known), else None.
+
+    The vertex of the parabola p(σ) through the extreme point and its two neighbours, σ the
+    accumulated length of the scaled chords; the extreme point's own parameter if the vertex falls
+    outside their arc.
+    """
+    pts = branch.points
+    for j in (k, k - 1):
+        if j < 1 or j + 1 >= len(pts):
+            continue
+        d0 = pts[j].parameter - pts[j - 1].parameter
+        d1 = pts[j + 1].parameter - pts[j].parameter
+        if d0 * d1 >= 0:
+            continue
+        z = [sc.z(pts[i].u, pts[i].parameter) for i in (j - 1, j, j + 1)]
+        s1 = float(np.linalg.norm(z[1] - z[0]))
+        s2 = s1 + float(np.linalg.norm(z[2] - z[1]))
+        ps = [pts[i].parameter for i in (j - 1, j, j + 1)]
+        c2, c1, c0 = np.polyfit([0.0, s1, s2], ps, 2)
+        if c2 != 0.0 and 0.0 <= -c1 / (2 * c2) <= s2:
+            return float(c0 - c1 * c1 / (4 * c2))
+        return float(ps[1])
     return None
 
 
@@ -1186,7 +1295,9 @@ def continue_periodic_orbits(shooting, orbit, *, checkpoint=None, signature: str
     extra : dict, optional
         JSON-serialisable data kept with the branch (e.g. what is needed to rebuild the problem).
     **kwargs
-        Passed to :func:`continue_branch` (direction, ds, p_min, p_max, max_points, …).
+        Passed to :func:`continue_branch` (direction, ds, p_min, p_max, max_points, …);
+        ``retry_whole_period=True``: a symmetric problem's failed steps are retried on its whole
+        period (``retry_problem``).
     """
     if restored is None and checkpoint:
         restored = Branch.load_checkpoint(checkpoint, signature)
@@ -1201,7 +1312,10 @@ def continue_periodic_orbits(shooting, orbit, *, checkpoint=None, signature: str
             shooting.base = restored.base.copy()
         first = restored.points[0]
         u0, p0, period = first.u, first.parameter, float(first.u[-1])
-    pb = PeriodicBranchProblem(shooting, kwargs.pop("measure_every", 1))
+    measure_every = kwargs.pop("measure_every", 1)
+    pb = PeriodicBranchProblem(shooting, measure_every)
+    if kwargs.pop("retry_whole_period", False) and shooting.symmetry is not None:
+        kwargs["retry_problem"] = PeriodicBranchProblem(shooting.whole_period(), measure_every)
     user = kwargs.pop("on_point", None)
 
     def on_point(br):

@@ -32,6 +32,7 @@ Analysis", 3rd ed. 2010, §7.4; Kuznetsov, "Elements of Applied Bifurcation Theo
 """
 from __future__ import annotations
 
+import copy
 import math
 import os
 import types
@@ -469,6 +470,15 @@ class ShootingProblem:
         if compiled:
             enable_cache(*(f for f in (rhs, self.hook, self.start, self.check, jac) if f is not None))
         self._kernel = flow_end_states
+
+    def whole_period(self) -> "ShootingProblem":
+        """The same problem on the map of the whole period (a symmetric problem's symmetric orbits
+        are its roots too): the same unknowns, scales, steps per period, integrator and threads."""
+        other = copy.copy(self)
+        other.symmetry = None
+        other.map_fraction, other.map_steps = 1.0, self.n_steps
+        other.n_runs = 0
+        return other
 
     # -- packing ----------------------------------------------------------------------------
     @property

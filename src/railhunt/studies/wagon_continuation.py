@@ -423,7 +423,10 @@ def wagon_branch(params: WagonParameters | None = None, *, from_speed: float = 3
     symmetric : bool
         Follow the symmetric orbits x(t + T/2) = R x(t) by the half-period map (:func:`wagon_mirror`:
         half the integration per run, and a symmetry-breaking bifurcation is passed instead of
-        turned at); the settled cycle must be symmetric. Default False: the whole period.
+        turned at); the settled cycle must be symmetric. A step whose corrector fails on the half
+        map is retried on the whole period (``retry_problem`` of :func:`continue_branch`): measured,
+        that carries the branch to the fold, which the half map alone does not reach, at no gain in
+        time (docs/continuation.md, "Symmetric orbits"). Default False: the whole period.
     """
     for name, v in (("from_speed", from_speed), ("to_speed", to_speed)):
         if not (np.isfinite(v) and v > 0):
@@ -532,7 +535,7 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
                                   max_points=max_points, tol=tol, progress=progress, locate=locate,
                                   measure_every=4, predictor=predictor, max_turn_deg=max_turn_deg,
                                   **corrector_settings(broyden_iter),
-                                  locate_floquet=False)
+                                  locate_floquet=False, retry_whole_period=True)
     if br.status != "ok" and default_tolerance_key(model) == "kelvin_voigt":
         br.message += ("; with the Kelvin–Voigt contact the force jump at wheel landing leaves the shooting map "
                        "non-differentiable: set contact.normal_damping_law = \"hunt_crossley\" (docs/continuation.md)")
