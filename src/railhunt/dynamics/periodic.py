@@ -473,7 +473,9 @@ class ShootingProblem:
 
     def whole_period(self) -> "ShootingProblem":
         """The same problem on the map of the whole period (a symmetric problem's symmetric orbits
-        are its roots too): the same unknowns, scales, steps per period, integrator and threads."""
+        are its roots too): the same unknowns, scales, steps per period, integrator and threads, and
+        the fixed states' values as they are now (``base``, shared until either problem packs a
+        new start)."""
         other = copy.copy(self)
         other.symmetry = None
         other.map_fraction, other.map_steps = 1.0, self.n_steps
