@@ -85,6 +85,8 @@ class BranchPoint:
 
 #: message of a fold found by a real multiplier through +1 where the parameter turns (:func:`_detect`)
 FOLD_BY_TURN = "detected: a real multiplier crosses +1 where the parameter turns"
+#: in the message of a fold whose other leg was found at a fixed parameter (:func:`_mark_jump`)
+PASSED_BY_A_JUMP = "passed by a jump"
 
 
 @dataclass
@@ -170,7 +172,7 @@ class Branch:
         for s in self.special:
             k = s.index
             by_crossing = (s.kind in ("period_doubling", "torus", "branch_point")
-                           or (s.message.startswith(FOLD_BY_TURN) and "passed by a jump" not in s.message))
+                           or (s.message.startswith(FOLD_BY_TURN) and PASSED_BY_A_JUMP not in s.message))
             if by_crossing and 0 <= k and ((k + 2 < len(n) and n[k + 2] != n[k + 1]) or isolated(k)):
                 n_drop += 1
                 continue
@@ -1062,7 +1064,7 @@ def _jump_across(sc: _Scaled, z_a, z_b, *, tol, max_iter=10, other_leg=None):
 
 def _mark_jump(branch: Branch, k: int, p_last: float) -> None:
     """Record that points k and k + 1 lie on the two legs of a fold passed by :func:`_jump_across`."""
-    note = (f"passed by a jump: the corrector failed at the smallest step beyond "
+    note = (f"{PASSED_BY_A_JUMP}: the corrector failed at the smallest step beyond "
             f"{branch.parameter_name} = {p_last:.6g} {branch.parameter_unit}, and the other leg was "
             f"found at a fixed parameter just before the turn (a corner of the branch, or a turn sharper "
             f"than the smallest step)")

@@ -112,9 +112,10 @@ def branch_mirror(model: VehicleModel, symmetric: bool | None):
     ``symmetric`` True: :func:`mirror_symmetry`, an input error if there is none; False: None;
     None (automatic): R where the vehicle is its own mirror image and has no dry-friction states
     (first-order states that R moves). On the Y25 wagon, whose Kolsch elements R exchanges left
-    for right, the symmetric branch from 20 m/s stopped at 17.83 m/s, 0.65 m/s above the fold
-    that the full-period branch reaches (its corrector derailed at steps the full period takes;
-    measured 2026-12-22, docs/continuation.md), so there the full period is the default.
+    for right, the half-period map alone stopped at 17.83 m/s, 0.65 m/s above the fold that the
+    full-period branch reaches (its corrector derailed at steps the full period takes); with its
+    failed steps retried on the whole period it reaches the fold, but no sooner than the full
+    period (measured 2026-12-22, docs/continuation.md), so there the full period is the default.
     """
     if symmetric is False:
         return None

@@ -519,7 +519,7 @@ def _follow(params, model, *, speed, axis, p0, p1, method=None, dt=None, ds=10.0
             sh = wagon_shooting(model, period=start.period_guess, scale=sh.scale, method=method, dt=dt, fd=fd,
                                 stability_tol=stability_tol, workers=workers, residual_scale=sh.residual_scale,
                                 parameter=axis, n_steps=sh.n_steps,
-                                symmetry=wagon_mirror(model) if symmetric else None)
+                                symmetry=None if sh.symmetry is None else sh.symmetry.matrix())
             orbit = replace(orbit, parameter=axis.start)
         extra = {"scale": sh.scale.tolist(), "residual_scale": sh.residual_scale.tolist(),
                  "period0": start.period_guess, "settle": start.settle_message,
