@@ -705,3 +705,42 @@ def test_a_crossing_counts_only_beyond_the_stability_tolerance():
     assert [k for k, _ in _classify(mu_a, mu_b, 0.0)] == ["branch_point", "branch_point", "torus"]
     # a real multiplier from just inside the tolerance to beyond it crosses
     assert _classify(np.array([1.001]), np.array([1.01]), 2e-3) == [("branch_point", 0)]
+
+
+@pytest.mark.parametrize("stable", [True, False])
+def test_perturbation_growth_gives_the_closed_form_multipliers(stable):
+    # r' = μr + r³ − r⁵ at μ = −0.24: the cycles r² = 0.6 (stable) and 0.4 (unstable) have the radial
+    # multipliers exp((2r² − 4r⁴)2π) = 0.2214 and 2.733. A perturbation of 1e-6 along the nontrivial
+    # eigenvector, followed return by return on the shooting map, decays or grows by that factor.
+    from railhunt.dynamics.growth import GROWN_FACTOR, perturbation_growth
+
+    pb, mu = hopf_problem(), -0.24
+    r = hopf_snlc_cycle_radius(mu, stable=stable)
+    orb = find_periodic_orbit(pb, np.array([r, 0.0]), 2 * math.pi, mu)
+    assert orb.status == "ok", orb.message
+    exact = math.exp((2 * r * r - 4 * r ** 4) * 2 * math.pi)
+    g = perturbation_growth(pb, pb.pack(orb.state, orb.period), mu, size=1e-6, periods=8)
+    assert abs(abs(g.multiplier) - exact) < 1e-6 * exact
+    assert np.all(np.abs(g.rates - exact) < 1e-4 * exact), (g.rates, exact)
+    assert g.status == ("decaying" if stable else "growing"), g.message
+    if not stable:                                  # the fit stops where the motion left the orbit
+        assert np.nanmax(g.distances) > GROWN_FACTOR
+    ds = g.to_xarray()
+    assert ds["distance"].shape == (2, 8) and ds.attrs["status"] == g.status
+    fig = g.plot()
+    assert fig.axes[0].get_yscale() == "log"
+
+
+def test_perturbation_growth_bad_inputs_are_one_line_errors():
+    from railhunt.dynamics.growth import perturbation_growth
+    from railhunt.errors import RailhuntInputError
+
+    pb, mu = hopf_problem(), -0.24
+    u = np.array([math.sqrt(0.6), 0.0, 2 * math.pi])
+    for kw, words in (({"size": 0.0}, "size"), ({"periods": 1}, "periods"),
+                      ({"direction": np.zeros(2)}, "direction"), ({"direction": np.array([0.0, 1.0])}, "section")):
+        with pytest.raises(RailhuntInputError, match=words):
+            perturbation_growth(pb, u, mu, **kw)
+    # a point that is not on an orbit of the map (the origin is a stationary point: no returns)
+    with pytest.raises(RailhuntInputError, match="not a periodic orbit"):
+        perturbation_growth(pb, np.array([0.0, 0.0, 2 * math.pi]), mu, direction=np.array([1.0, 0.0]))

@@ -261,6 +261,72 @@ def test_kelvin_voigt_contact_breaks_the_map(wagon):
     assert top[0] > 5.0 and abs(top[0] - top[1]) > 1.0, top
 
 
+@pytest.fixture(scope="module")
+def orbits30_by_step(wagon):
+    # the cycle at 30 m/s, settled and converged on the shooting map at three RK4 steps
+    from railhunt.studies.wagon_continuation import wagon_start_orbit
+
+    return {dt: wagon_start_orbit(wagon, 30.0, settle=20.0, tol=1e-4, dt=dt, workers=2) for dt in (1e-4, 5e-5, 2.5e-5)}
+
+
+@pytest.mark.slow
+def test_the_wagon_orbit_converges_in_the_map_step(orbits30_by_step):
+    # FLOW_DEFAULTS' claim for the 0.1 ms map: period and amplitudes within 0.05 % of RK4 at 25 µs
+    # (measured 2026-12-22: period 3e-7, wheelset amplitudes 1e-5 apart, relative).
+    from railhunt.vehicle import layout as L
+
+    def period_and_amplitudes(st):
+        assert st.orbit.status == "ok", st.orbit.message
+        _, xs = st.shooting.trajectory(st.orbit.state, st.orbit.period, 30.0)
+        return st.orbit.period, np.array([0.5 * np.ptp(xs[:, L.ws(i, 1)]) for i in range(4)])
+
+    t_ref, a_ref = period_and_amplitudes(orbits30_by_step[2.5e-5])
+    t, a = period_and_amplitudes(orbits30_by_step[1e-4])
+    assert abs(t / t_ref - 1.0) < 5e-4 and np.max(np.abs(a / a_ref - 1.0)) < 5e-4, (t, t_ref, a, a_ref)
+    assert np.all(a_ref > 5e-3)            # the large (flange) cycle: ~6 mm
+
+
+@pytest.mark.slow
+def test_the_wagon_multipliers_converge_in_the_map_step(orbits30_by_step):
+    # The nontrivial multipliers converge in the map step; the trivial one (exactly 1 for the flow)
+    # does not, and stability is read without it (floquet_split, by its eigenvector's alignment
+    # with f). Measured 2026-12-22: largest nontrivial |μ| 0.9890, 0.9893, 0.9893 at 0.1 ms, 50 µs,
+    # 25 µs; the trivial one 0.899, 1.063, 1.086 (docs/continuation.md, "Which multipliers converge").
+    from railhunt.dynamics.periodic import floquet_split
+
+    lead = {}
+    for dt, st in orbits30_by_step.items():
+        sh, o = st.shooting, st.orbit
+        assert o.stable, (dt, o.message)
+        rest, _, _ = floquet_split(sh.linearize(sh.pack(o.state, o.period), 30.0), sh.scale[sh.active])
+        lead[dt] = abs(rest[0])
+    assert all(abs(v - lead[2.5e-5]) < 2e-3 for v in lead.values()), lead
+    assert 0.9 < lead[2.5e-5] < 1.0
+
+
+@pytest.mark.slow
+def test_perturbations_of_the_wagon_orbits_grow_only_between_the_folds(start30, wagon):
+    # A second opinion by simulation on the wagon's own map (railhunt.dynamics.growth): the orbits
+    # between the folds (tests/data, linearisation 1.95 and 1.30) are unstable, a perturbation
+    # growing more than tenfold within 12 periods; the cycle at 30 m/s is stable (decays, or stays
+    # bounded along a sticking friction state). Measured 2026-12-22: growth 2.1–3.3 and 1.6–1.7 per
+    # period between the folds; 0.9896 per period at 30 m/s.
+    from pathlib import Path
+
+    from railhunt.dynamics.continuation import Branch
+    from railhunt.dynamics.growth import perturbation_growth
+    from railhunt.studies.wagon_continuation import resumed_shooting
+
+    saved = Branch.load_checkpoint(Path(__file__).parent / "data" / "y25" / "orbits_before_the_second_fold.npz")
+    sh = resumed_shooting(wagon, saved.extra)
+    for pt in saved.points:
+        g = perturbation_growth(sh, pt.u, pt.parameter, periods=12)
+        assert g.status == "growing" and np.nanmax(g.rates) > 1.2, g.message
+    sh, o = start30.shooting, start30.orbit
+    g = perturbation_growth(sh, sh.pack(o.state, o.period), 30.0, periods=12)
+    assert g.status != "growing" and np.all(g.rates < 1.0), g.message
+
+
 @pytest.mark.slow
 def test_wagon_branch_through_the_fold(wagon):
     # The issue's aim: the branch of the large cycle down through the fold, within 0.2 m/s of the

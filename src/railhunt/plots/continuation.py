@@ -9,7 +9,7 @@ import numpy as np
 
 from railhunt.plots.dynamics import _axes
 
-__all__ = ["plot_branch", "plot_orbit", "plot_branches"]
+__all__ = ["plot_branch", "plot_orbit", "plot_branches", "plot_growth"]
 
 _MARKERS = {"fold": ("o", "C3", "fold"), "period_doubling": ("s", "C1", "period doubling"),
             "torus": ("D", "C4", "torus"), "hopf": ("^", "C2", "Hopf"), "branch_point": ("x", "C5", "branch point")}
@@ -114,5 +114,23 @@ def plot_orbit(orbit, ax=None, i: int = 0, j: int | None = None):
     ax.set_xlabel(names[i])
     ax.set_ylabel(names[j])
     ax.set_title(f"T = {orbit.period:.5g} s, {'stable' if orbit.stable else 'unstable'}", fontsize="small")
+    ax.legend(fontsize="small")
+    return fig
+
+
+def plot_growth(growth, ax=None):
+    """A :class:`~railhunt.dynamics.growth.PerturbationGrowth`: distance per return (log scale) for
+    both signs, beside the growth |μ|^k that the linearisation's multiplier predicts."""
+    fig, ax = _axes(ax, figsize=(6, 4))
+    k = np.arange(1, growth.distances.shape[1] + 1)
+    for row, (sign, color) in enumerate(((+1, "C0"), (-1, "C1"))):
+        ax.semilogy(k, growth.distances[row], "o-", color=color, ms=3,
+                    label=f"{'+' if sign > 0 else '−'}v, fitted {growth.rates[row]:.3g} per period")
+    mu = abs(growth.multiplier)
+    if np.isfinite(mu):
+        ax.semilogy(k, mu ** k, "k--", lw=1, label=f"|μ|^k, |μ| = {mu:.3g} (linearisation)")
+    ax.set_xlabel("return to the section")
+    ax.set_ylabel("distance / start distance")
+    ax.set_title(f"{growth.parameter_name} = {growth.parameter:.6g}: {growth.status}", fontsize="small")
     ax.legend(fontsize="small")
     return fig
