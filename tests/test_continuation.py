@@ -744,3 +744,28 @@ def test_perturbation_growth_bad_inputs_are_one_line_errors():
     # a point that is not on an orbit of the map (the origin is a stationary point: no returns)
     with pytest.raises(RailhuntInputError, match="not a periodic orbit"):
         perturbation_growth(pb, np.array([0.0, 0.0, 2 * math.pi]), mu, direction=np.array([1.0, 0.0]))
+
+
+def test_the_return_map_multipliers_ignore_errors_along_the_flow():
+    # A monodromy with multipliers 1 (along f), 0.9 and 0.5, and the same matrix with an error
+    # along the flow's image, M + δ f gᵀ: its trivial multiplier moves to 1 + δ gᵀf = 1.3 (as on the
+    # wagon's dry-friction map, docs/continuation.md) and can be counted; the return map of the
+    # section, (I − f nᵀ/(nᵀf)) M on nᵀx = 0, is the same for both: 0.9 and 0.5.
+    from railhunt.dynamics.periodic import Linearization, floquet_split, poincare_jacobian
+
+    rng = np.random.default_rng(3)
+    f = np.array([0.3, 1.0, -0.2])
+    basis = np.column_stack([f, rng.normal(size=3), rng.normal(size=3)])
+    m = basis @ np.diag([1.0, 0.9, 0.5]) @ np.linalg.inv(basis)
+    g = rng.normal(size=3)
+    bad = m + (0.3 / (g @ f)) * np.outer(f, g)
+    normal = np.array([0.0, 1.0, 0.0])          # a coordinate section the flow crosses (f·n = 1)
+    assert np.max(np.abs(np.linalg.eigvals(bad))) > 1.29
+    for mono in (m, bad):
+        q, pr = poincare_jacobian(mono, f, normal)
+        assert q.shape == (3, 2) and np.allclose(normal @ q, 0.0)
+        assert np.allclose(np.sort(np.linalg.eigvals(pr).real), [0.5, 0.9], atol=1e-12)
+        lin = Linearization(np.zeros(4), np.zeros((4, 4)), np.zeros(4), mono, np.zeros(3), vector_field=f)
+        rest, _, _ = floquet_split(lin, np.ones(3), normal)
+        assert np.allclose(np.abs(rest), [0.9, 0.5], atol=1e-12)
+    assert poincare_jacobian(m, np.array([1.0, 0.0, 0.0]), normal) is None     # the flow along the section

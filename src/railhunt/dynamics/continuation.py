@@ -1265,7 +1265,7 @@ class PeriodicBranchProblem:
     def spectrum(self, lin):
         from railhunt.dynamics.periodic import floquet_split
 
-        rest, _, _ = floquet_split(lin, self.sh.scale[self.sh.active])
+        rest, _, _ = floquet_split(lin, self.sh.scale[self.sh.active], self.sh.section.normal[self.sh.active])
         return rest
 
     def point_data(self, u, p, lin):

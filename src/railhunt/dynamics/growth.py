@@ -1,15 +1,16 @@
 """Stability of a periodic orbit by simulation: the growth of a small perturbation, return by return.
 
 The Floquet multipliers of :mod:`railhunt.dynamics.periodic` come from a finite-difference
-monodromy matrix, and stability is read from them without the trivial multiplier (the one whose
-eigenvector is the most nearly parallel to the flow). On a map with dry friction and impacts
-that one is poorly resolved: on the Y25 wagon's large cycle it comes out 0.90–1.31 instead of 1,
-depending on the map step, the difference step and the point of the orbit, while the
-nontrivial multipliers converge (docs/continuation.md, "Which multipliers converge in the map
-step?"). :func:`perturbation_growth` is a second opinion that does not rest on the linearisation:
-it displaces the orbit's point along the eigenvector of its largest nontrivial multiplier (on the
-section, both signs), runs the same fixed-step integrator for a number of periods, and measures
-how far each return to the section lies from the unperturbed run's return. A real multiplier
+monodromy matrix, and stability is read from those of the return map of the section
+(:func:`~railhunt.dynamics.periodic.poincare_jacobian`), which contain no trivial multiplier. On a
+map with dry friction and impacts the trivial multiplier itself is poorly resolved: on the Y25
+wagon's large cycle it comes out 0.90–1.31 instead of 1, depending on the map step, the difference
+step and the point of the orbit, while the others converge (docs/continuation.md, "Which
+multipliers converge in the map step?"). :func:`perturbation_growth` is a second opinion that
+does not rest on the linearisation: it displaces the orbit's point along the eigenvector of the
+largest multiplier of its return map (on the section, both signs), runs the same fixed-step
+integrator for a number of periods, and measures how far each return to the section lies from
+the unperturbed run's return. A real multiplier
 |μ| > 1 shows as growth by about |μ| per period until the motion leaves the orbit; a neutral
 direction (a sticking friction state shifted) stays bounded; a stable orbit's perturbation decays.
 """
@@ -20,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from railhunt.dynamics.periodic import section_crossings
+from railhunt.dynamics.periodic import poincare_jacobian, section_crossings
 from railhunt.errors import RailhuntInputError
 
 __all__ = ["PerturbationGrowth", "perturbation_growth", "GROWN_FACTOR"]
@@ -49,8 +50,8 @@ class PerturbationGrowth:
         Growth per period fitted to log distance over the returns before the distance exceeded
         :data:`GROWN_FACTOR` times ``size`` (all returns if it never did) [-].
     multiplier : complex
-        The linearisation's multiplier whose eigenvector v was perturbed: the largest but the
-        trivial one (NaN when ``direction`` was given).
+        The linearisation's multiplier whose eigenvector v was perturbed: the largest of the return
+        map (:func:`~railhunt.dynamics.periodic.poincare_jacobian`; NaN when ``direction`` was given).
     direction : ndarray (n,)
         The start perturbation along +v [state units].
     status : str
@@ -116,18 +117,30 @@ def _fitted_rate(dist, grown: float) -> float:
     return float(np.exp(np.polyfit(k[keep], np.log(y[keep]), 1)[0]))
 
 
-def _leading_nontrivial(mu, vec, lin, scale) -> int:
-    """Index of the largest multiplier other than the trivial one, whose eigenvector is the most
-    nearly parallel to the flow f(x0) (as :func:`~railhunt.dynamics.periodic.floquet_split`):
-    along the flow a perturbation only shifts the phase, and the section takes that out."""
-    order = np.argsort(-np.abs(mu), kind="stable")
+def _leading_direction(lin, normal, scale):
+    """The largest multiplier of the return map and its eigenvector on the active states (real
+    part; the imaginary part for a vector with none): :func:`~railhunt.dynamics.periodic.poincare_jacobian`,
+    which needs no trivial multiplier told apart; without f(x0), the largest multiplier of the
+    monodromy matrix whose eigenvector is not the one most nearly parallel to the flow."""
     f0 = getattr(lin, "vector_field", None)
-    if f0 is None or not np.all(np.isfinite(f0)) or not np.any(f0) or mu.size < 2:
-        return int(order[0])
-    v = vec / scale[:, None]
-    cos = np.abs((f0 / scale) @ v) / (np.linalg.norm(v, axis=0) * np.linalg.norm(f0 / scale))
-    trivial = int(np.argmax(cos))
-    return int(next(i for i in order if i != trivial))
+    pj = poincare_jacobian(lin.monodromy, f0, normal) if f0 is not None else None
+    if pj is not None:
+        q, pr = pj
+        mu, w = np.linalg.eig(pr)
+        i = int(np.argmax(np.abs(mu)))
+        vec = q @ w[:, i]
+    else:
+        mu, vecs = np.linalg.eig(lin.monodromy)
+        order = np.argsort(-np.abs(mu), kind="stable")
+        i = int(order[0])
+        flow = lin.f_u[:mu.size, mu.size] / scale
+        if mu.size > 1 and np.any(flow):
+            v = vecs / scale[:, None]
+            cos = np.abs(flow @ v) / (np.linalg.norm(v, axis=0) * np.linalg.norm(flow))
+            i = int(next(k for k in order if k != int(np.argmax(cos))))
+        vec = vecs[:, i]
+    v = np.real(vec) if np.any(np.real(vec)) else np.imag(vec)
+    return complex(mu[i]), v
 
 
 def perturbation_growth(problem, u, p: float, *, size: float = 1e-3, periods: int = 16, lin=None,
@@ -149,7 +162,8 @@ def perturbation_growth(problem, u, p: float, *, size: float = 1e-3, periods: in
     lin : Linearization, optional
         The orbit's linearisation (default: computed, one run per unknown).
     direction : ndarray (n,), optional
-        The perturbation [state units] instead of the eigenvector (its real part) of the largest nontrivial multiplier.
+        The perturbation [state units] instead of the eigenvector (its real part) of the return map's
+        largest multiplier.
     tol : float, optional
         Rates within this of 1 count as bounded (default: the problem's ``stability_tol``).
 
@@ -176,11 +190,9 @@ def perturbation_growth(problem, u, p: float, *, size: float = 1e-3, periods: in
     mu_v = complex("nan")
     if direction is None:
         lin = lin if lin is not None else problem.linearize(u, p)
-        mu, vec = np.linalg.eig(lin.monodromy)
-        i = _leading_nontrivial(mu, vec, lin, scale[problem.active])
-        mu_v = complex(mu[i])
+        mu_v, v = _leading_direction(lin, problem.section.normal[problem.active], scale[problem.active])
         d = np.zeros(problem.n)
-        d[problem.active] = np.real(vec[:, i]) if np.any(np.real(vec[:, i])) else np.imag(vec[:, i])
+        d[problem.active] = v
     else:
         d = np.asarray(direction, dtype=float).copy()
         if d.shape != (problem.n,) or not np.all(np.isfinite(d)) or not np.any(d):

@@ -49,8 +49,8 @@ from railhunt.solver.status import status_message
 
 __all__ = ["LSTSQ_RCOND", "NEUTRAL_FRICTION_RCOND", "no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
            "ShootingProblem", "Linearization", "PeriodicOrbit", "find_periodic_orbit",
-           "floquet_multipliers", "nontrivial_multipliers", "floquet_split", "stability_of", "section_crossings",
-           "crossing_states", "orbit_from_trajectory"]
+           "floquet_multipliers", "nontrivial_multipliers", "floquet_split", "poincare_jacobian", "section_basis",
+           "stability_of", "section_crossings", "crossing_states", "orbit_from_trajectory"]
 
 
 #: Relative cut-off of the singular values in Newton's least-squares steps (here and in
@@ -751,15 +751,50 @@ def nontrivial_multipliers(multipliers) -> tuple[np.ndarray, complex]:
     return np.delete(mu, k), complex(mu[k])
 
 
-def floquet_split(lin: "Linearization", scale) -> tuple[np.ndarray, complex, float]:
+def section_basis(normal) -> np.ndarray:
+    """An orthonormal basis (n, n − 1) of the section's tangent space {x : nᵀx = 0}."""
+    import scipy.linalg
+
+    return scipy.linalg.null_space(np.asarray(normal, dtype=float)[None, :])
+
+
+def poincare_jacobian(monodromy, flow, normal):
+    """The derivative of the return map of the section nᵀx = c at a periodic orbit, on the
+    section's tangent space: (Q, Qᵀ (I − f nᵀ/(nᵀf)) M Q) with Q = :func:`section_basis`.
+
+    M ``monodromy``, f ``flow`` = f(x0) and n ``normal`` on the same (active) states. The
+    projection along the flow takes out the trivial direction: for a monodromy with M f = f its
+    eigenvalues are M's nontrivial multipliers, and where M does not map f onto itself (a
+    fixed-step map with dry friction: on the Y25 wagon the trivial multiplier comes out 0.90–1.31)
+    they are those of the return map, which a perturbation followed on the same map shows
+    (:func:`railhunt.dynamics.growth.perturbation_growth`; docs/continuation.md, "Which
+    multipliers converge in the map step?"). None where the flow runs along the section.
+    """
+    m = np.asarray(monodromy, dtype=float)
+    f = np.asarray(flow, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    nf = float(n @ f)
+    if not (np.all(np.isfinite(f)) and np.all(np.isfinite(m)) and abs(nf) > 1e-12 * np.linalg.norm(n) * np.linalg.norm(f)):
+        return None
+    q = section_basis(n)
+    p = m - np.outer(f, n @ m) / nf
+    return q, q.T @ p @ q
+
+
+def floquet_split(lin: "Linearization", scale, normal=None) -> tuple[np.ndarray, complex, float]:
     """Multipliers of a linearisation without the trivial one: (rest by decreasing modulus, trivial, alignment).
 
-    The trivial multiplier belongs to the flow direction f(x0) (≈ ∂φ/∂T): it is the eigenvalue whose
-    eigenvector is most nearly parallel to f(x0) (in the scaled norm). For a smooth model and a
-    fine step it is 1 to the accuracy of the differences; a discretisation that is not invariant
-    under a shift of the start point along the orbit (the split dry-friction scheme is first order)
-    moves it away from 1, and then "closest to 1" could pick a physical multiplier instead.
-    ``alignment`` is |cos| of the angle between that eigenvector and ∂φ/∂T.
+    With the section's ``normal`` (on the active states), the rest are the multipliers of the
+    return map (:func:`poincare_jacobian`), which contain no trivial multiplier to tell apart.
+    Without it, or where the linearisation has no f(x0), the trivial multiplier is the eigenvalue
+    whose eigenvector is most nearly parallel to f(x0) (in the scaled norm), and the rest are the
+    others. For a smooth model and a fine step it is 1 to the accuracy of the differences; a
+    discretisation that is not invariant under a shift of the start point along the orbit (the
+    split dry-friction scheme is first order; dry friction and impacts on a fixed step) moves it
+    away from 1, and "closest to 1" could pick a physical multiplier instead. Measured on the
+    wagon: the eigenvector alignment can fail too (two eigenvectors with cos 0.85 and 0.82), and
+    the orbit is then counted unstable; the return map's multipliers are not. ``trivial`` and
+    ``alignment`` (|cos| of the angle between its eigenvector and f) are given either way.
     """
     na = lin.monodromy.shape[0]
     try:
@@ -769,7 +804,8 @@ def floquet_split(lin: "Linearization", scale) -> tuple[np.ndarray, complex, flo
     # f(x0) itself where the linearisation has it: ∂φ/∂T of a fixed-step map also holds the change
     # of the discretisation with the step T/N, which an expanding direction amplifies
     f0 = getattr(lin, "vector_field", None)
-    flow = (f0 if f0 is not None and np.all(np.isfinite(f0)) and np.any(f0) else lin.f_u[:na, na]) / scale
+    have_f = f0 is not None and np.all(np.isfinite(f0)) and np.any(f0)
+    flow = (f0 if have_f else lin.f_u[:na, na]) / scale
     v = vec / scale[:, None]
     nf = np.linalg.norm(flow)
     if not (np.isfinite(nf) and nf > 0):
@@ -778,6 +814,13 @@ def floquet_split(lin: "Linearization", scale) -> tuple[np.ndarray, complex, flo
     cos = np.abs(flow @ v) / (np.linalg.norm(v, axis=0) * nf)
     k = int(np.argmax(cos))
     rest = np.delete(mu, k)
+    if normal is not None and have_f:
+        pj = poincare_jacobian(lin.monodromy, f0, normal)
+        if pj is not None:
+            try:
+                rest = np.linalg.eigvals(pj[1])
+            except np.linalg.LinAlgError:
+                pass
     return rest[np.argsort(-np.abs(rest), kind="stable")], complex(mu[k]), float(cos[k])
 
 
@@ -980,7 +1023,7 @@ def _failed_orbit(problem, u, p, it, res, cond, msg):
 
 def _orbit(problem, u, p, lin, it, res, measure):
     mu = floquet_multipliers(lin.monodromy)
-    rest, triv, _ = floquet_split(lin, problem.scale[problem.active])
+    rest, triv, _ = floquet_split(lin, problem.scale[problem.active], problem.section.normal[problem.active])
     stable, _ = stability_of(rest, problem.stability_tol)
     sf = problem.f_scale()
     su = problem.u_scale(u[-1])
