@@ -289,16 +289,18 @@ def test_the_wagon_orbit_converges_in_the_map_step(orbits30_by_step):
 @pytest.mark.slow
 def test_the_wagon_multipliers_converge_in_the_map_step(orbits30_by_step):
     # The nontrivial multipliers converge in the map step; the trivial one (exactly 1 for the flow)
-    # does not, and stability is read without it (floquet_split, by its eigenvector's alignment
-    # with f). Measured 2026-12-22: largest nontrivial |μ| 0.9890, 0.9893, 0.9893 at 0.1 ms, 50 µs,
-    # 25 µs; the trivial one 0.899, 1.063, 1.086 (docs/continuation.md, "Which multipliers converge").
+    # does not, and stability is read from the return map of the section, which has none
+    # (floquet_split with the section normal, as the orbits and branches use it). Measured
+    # 2026-12-22: largest nontrivial |μ| 0.9890, 0.9893, 0.9893 at 0.1 ms, 50 µs, 25 µs; the
+    # trivial one 0.899, 1.063, 1.086 (docs/continuation.md, "Which multipliers converge").
     from railhunt.dynamics.periodic import floquet_split
 
     lead = {}
     for dt, st in orbits30_by_step.items():
         sh, o = st.shooting, st.orbit
         assert o.stable, (dt, o.message)
-        rest, _, _ = floquet_split(sh.linearize(sh.pack(o.state, o.period), 30.0), sh.scale[sh.active])
+        rest, _, _ = floquet_split(sh.linearize(sh.pack(o.state, o.period), 30.0), sh.scale[sh.active],
+                                   sh.section.normal[sh.active])
         lead[dt] = abs(rest[0])
     assert all(abs(v - lead[2.5e-5]) < 2e-3 for v in lead.values()), lead
     assert 0.9 < lead[2.5e-5] < 1.0

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from railhunt.dynamics.periodic import poincare_jacobian, section_crossings
+from railhunt.dynamics.periodic import flow_alignment, poincare_jacobian, section_crossings
 from railhunt.errors import RailhuntInputError
 
 __all__ = ["PerturbationGrowth", "perturbation_growth", "GROWN_FACTOR"]
@@ -47,16 +47,16 @@ class PerturbationGrowth:
         Scaled distance of the perturbed run's return j + 1 from the unperturbed run's, for the
         perturbation along +v and −v [-] (NaN after a run stopped or left the section).
     rates : ndarray (2,)
-        Growth per period fitted to log distance over the returns before the distance exceeded
-        :data:`GROWN_FACTOR` times ``size`` (all returns if it never did) [-].
+        Growth per period fitted to log distance up to the first return beyond
+        :data:`GROWN_FACTOR` times ``size`` (all returns if none is) [-].
     multiplier : complex
         The linearisation's multiplier whose eigenvector v was perturbed: the largest of the return
         map (:func:`~railhunt.dynamics.periodic.poincare_jacobian`; NaN when ``direction`` was given).
     direction : ndarray (n,)
         The start perturbation along +v [state units].
     status : str
-        "growing": some perturbation exceeded :data:`GROWN_FACTOR` × ``size`` (unstable at this
-        amplitude); "decaying": both rates below 1 − ``tol``; "bounded": neither (no growth
+        "growing": some perturbation exceeded :data:`GROWN_FACTOR` × ``size``, or its run stopped
+        or missed a return (unstable at this amplitude); "decaying": both rates below 1 − ``tol``; "bounded": neither (no growth
         seen in ``periods`` periods, as along a neutral direction).
     message : str
     """
@@ -72,11 +72,6 @@ class PerturbationGrowth:
     message: str
     parameter_name: str = "p"
     state_names: list = field(default_factory=list, repr=False)
-
-    @property
-    def grew(self) -> bool:
-        """True when the perturbation grew beyond :data:`GROWN_FACTOR` × ``size``."""
-        return self.status == "growing"
 
     def to_xarray(self):
         """Distances per return and sign, with the rates, the multiplier and the verdict as attributes."""
@@ -95,33 +90,32 @@ class PerturbationGrowth:
             ds = ds.assign_coords(state=list(self.state_names))
         return ds
 
-    def plot(self, ax=None, **kwargs):
+    def plot(self, ax=None):
         """Distance per return on a log scale, with the linearisation's |μ|^k (see :mod:`railhunt.plots.continuation`)."""
         from railhunt.plots.continuation import plot_growth
 
-        return plot_growth(self, ax=ax, **kwargs)
+        return plot_growth(self, ax=ax)
 
 
 def _fitted_rate(dist, grown: float) -> float:
-    """exp of the least-squares slope of log(distance) against the return number, over the
-    returns before the first one beyond ``grown`` (with the start, distance 1 at return 0)."""
+    """exp of the least-squares slope of log(distance) against the return number (with the start,
+    distance 1 at return 0), up to the first return beyond ``grown`` or the last finite one."""
     d = np.concatenate([[1.0], dist])
-    ok = np.isfinite(d) & (d > 0)
-    beyond = np.nonzero(~ok | (d > grown))[0]
-    last = int(beyond[0]) + 1 if beyond.size else d.size
-    k = np.arange(d.size)[:last]
-    y = d[:last]
-    keep = np.isfinite(y) & (y > 0)
+    bad = ~(np.isfinite(d) & (d > 0))
+    stop = np.nonzero(bad | (d > grown))[0]
+    last = int(stop[0]) + 1 if stop.size else d.size
+    keep = ~bad[:last]
     if keep.sum() < 2:
         return math.nan
-    return float(np.exp(np.polyfit(k[keep], np.log(y[keep]), 1)[0]))
+    return float(np.exp(np.polyfit(np.arange(last)[keep], np.log(d[:last][keep]), 1)[0]))
 
 
 def _leading_direction(lin, normal, scale):
     """The largest multiplier of the return map and its eigenvector on the active states (real
     part; the imaginary part for a vector with none): :func:`~railhunt.dynamics.periodic.poincare_jacobian`,
     which needs no trivial multiplier told apart; without f(x0), the largest multiplier of the
-    monodromy matrix whose eigenvector is not the one most nearly parallel to the flow."""
+    monodromy matrix but the one whose eigenvector is the most nearly parallel to the flow
+    (:func:`~railhunt.dynamics.periodic.flow_alignment`)."""
     f0 = getattr(lin, "vector_field", None)
     pj = poincare_jacobian(lin.monodromy, f0, normal) if f0 is not None else None
     if pj is not None:
@@ -132,12 +126,8 @@ def _leading_direction(lin, normal, scale):
     else:
         mu, vecs = np.linalg.eig(lin.monodromy)
         order = np.argsort(-np.abs(mu), kind="stable")
-        i = int(order[0])
-        flow = lin.f_u[:mu.size, mu.size] / scale
-        if mu.size > 1 and np.any(flow):
-            v = vecs / scale[:, None]
-            cos = np.abs(flow @ v) / (np.linalg.norm(v, axis=0) * np.linalg.norm(flow))
-            i = int(next(k for k in order if k != int(np.argmax(cos))))
+        cos = flow_alignment(lin, vecs, scale) if mu.size > 1 else None
+        i = int(order[0]) if cos is None else int(next(k for k in order if k != int(np.argmax(cos))))
         vec = vecs[:, i]
     v = np.real(vec) if np.any(np.real(vec)) else np.imag(vec)
     return complex(mu[i]), v

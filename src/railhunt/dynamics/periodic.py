@@ -49,8 +49,8 @@ from railhunt.solver.status import status_message
 
 __all__ = ["LSTSQ_RCOND", "NEUTRAL_FRICTION_RCOND", "no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
            "ShootingProblem", "Linearization", "PeriodicOrbit", "find_periodic_orbit",
-           "floquet_multipliers", "nontrivial_multipliers", "floquet_split", "poincare_jacobian", "section_basis",
-           "stability_of", "section_crossings", "crossing_states", "orbit_from_trajectory"]
+           "floquet_multipliers", "nontrivial_multipliers", "floquet_split", "flow_alignment", "poincare_jacobian",
+           "section_basis", "stability_of", "section_crossings", "crossing_states", "orbit_from_trajectory"]
 
 
 #: Relative cut-off of the singular values in Newton's least-squares steps (here and in
@@ -781,6 +781,30 @@ def poincare_jacobian(monodromy, flow, normal):
     return q, q.T @ p @ q
 
 
+def _vector_field(lin):
+    """f(x0) on the active states where the linearisation has a usable one, else None."""
+    f0 = getattr(lin, "vector_field", None)
+    return f0 if f0 is not None and np.all(np.isfinite(f0)) and np.any(f0) else None
+
+
+def flow_alignment(lin: "Linearization", vec, scale):
+    """|cos| of the angle between each eigenvector (column of ``vec``) and the flow, in the scaled
+    norm; None where the linearisation has no flow direction.
+
+    The flow is f(x0) itself where the linearisation has it (∂φ/∂T of a fixed-step map also holds
+    the change of the discretisation with the step T/N, which an expanding direction amplifies),
+    else the column ∂F/∂T.
+    """
+    na = lin.monodromy.shape[0]
+    f0 = _vector_field(lin)
+    flow = (f0 if f0 is not None else lin.f_u[:na, na]) / scale
+    nf = np.linalg.norm(flow)
+    if not (np.isfinite(nf) and nf > 0):
+        return None
+    v = vec / scale[:, None]
+    return np.abs(flow @ v) / (np.linalg.norm(v, axis=0) * nf)
+
+
 def floquet_split(lin: "Linearization", scale, normal=None) -> tuple[np.ndarray, complex, float]:
     """Multipliers of a linearisation without the trivial one: (rest by decreasing modulus, trivial, alignment).
 
@@ -801,20 +825,14 @@ def floquet_split(lin: "Linearization", scale, normal=None) -> tuple[np.ndarray,
         mu, vec = np.linalg.eig(lin.monodromy)
     except np.linalg.LinAlgError:
         return np.full(na - 1, np.nan + 0j), complex("nan"), math.nan
-    # f(x0) itself where the linearisation has it: ∂φ/∂T of a fixed-step map also holds the change
-    # of the discretisation with the step T/N, which an expanding direction amplifies
-    f0 = getattr(lin, "vector_field", None)
-    have_f = f0 is not None and np.all(np.isfinite(f0)) and np.any(f0)
-    flow = (f0 if have_f else lin.f_u[:na, na]) / scale
-    v = vec / scale[:, None]
-    nf = np.linalg.norm(flow)
-    if not (np.isfinite(nf) and nf > 0):
+    cos = flow_alignment(lin, vec, scale)
+    if cos is None:
         rest, triv = nontrivial_multipliers(mu)
         return rest[np.argsort(-np.abs(rest), kind="stable")], triv, math.nan
-    cos = np.abs(flow @ v) / (np.linalg.norm(v, axis=0) * nf)
     k = int(np.argmax(cos))
     rest = np.delete(mu, k)
-    if normal is not None and have_f:
+    f0 = _vector_field(lin)
+    if normal is not None and f0 is not None:
         pj = poincare_jacobian(lin.monodromy, f0, normal)
         if pj is not None:
             try:
