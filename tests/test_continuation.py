@@ -333,16 +333,23 @@ def test_bad_inputs_are_one_line_errors():
         orbit_from_trajectory(np.arange(3.0), np.zeros((3, 2)), coordinate_section(2, 1))
 
 
-def test_threaded_columns_give_the_same_linearisation():
-    # the columns in two threads (each with its own copy of the args) equal the serial ones exactly
+@pytest.mark.parametrize("fd", ["forward", "central"])
+def test_threaded_columns_give_the_same_linearisation(fd):
+    # the columns and the runs with T and p moved, shared out over two threads (each with its own
+    # copy of the args), equal the serial ones exactly, and every run is counted once
     def problem(workers):
         return ShootingProblem(floquet_test_rhs, lambda mu: (mu, 0.5, 1.0, 0.3, 1.0), 6, coordinate_section(6, 1, 0.0),
-                               n_steps=300, workers=workers)
+                               n_steps=300, workers=workers, fd=fd)
     x0 = np.array([1.0, 0.0, 0.1, 0.0, 0.1, 0.0])
     one, two = problem(1), problem(2)
     a = one.linearize(one.pack(x0, 6.2), 0.3)
     b = two.linearize(two.pack(x0, 6.2), 0.3)
-    assert np.array_equal(a.f_u, b.f_u) and np.array_equal(a.f_p, b.f_p)
+    assert np.array_equal(a.f_u, b.f_u) and np.array_equal(a.f_p, b.f_p) and np.array_equal(a.residual, b.residual)
+    assert one.n_runs == two.n_runs == (6 + 1 + 2 if fd == "forward" else 2 * 6 + 1 + 4)
+    # a batch with an impossible period stops without a run and says why; the others run
+    (_, st0), (end1, st1) = two.flows([(x0[None, :], -1.0, 0.3), (np.vstack([x0, x0]), 6.2, 0.3)])
+    assert np.all(st0 == -1) and np.all(st1 == 0) and np.array_equal(end1[0], end1[1])
+    assert "trial period" in two.stop_text()
 
 
 def test_the_threaded_flow_releases_the_gil():

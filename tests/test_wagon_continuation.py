@@ -51,7 +51,7 @@ def start30(wagon):
 
 def test_wagon_orbit_at_30_m_s(wagon, start30):
     # The elastic wagon's hunting cycle at 30 m/s (Hunt–Crossley contact), settled and converged by
-    # Newton on the shooting map (RK4 at 0.1 ms, section: bogie 1 through the track centre).
+    # Newton on the shooting map (RK4 at 0.14 ms, section: bogie 1 through the track centre).
     from railhunt.dynamics.periodic import section_crossings
     from railhunt.studies.simulate import simulate
 
@@ -63,8 +63,16 @@ def test_wagon_orbit_at_30_m_s(wagon, start30):
     # its scatter on the settled motion)
     r = sh.residual(sh.pack(orb.state, orb.period), 30.0)
     assert np.max(np.abs(r / sh.f_scale())) < 1e-4
-    # every body's lateral displacement repeats after one period to 1 µm (its motion: 6–9 mm)
-    closure = sh.obs_matrix @ (sh.flow(orb.state[None, :], orb.period, 30.0)[0][0] - orb.state)
+    # Newton's method goes on to 1e-5 on the same map, and then every body's lateral displacement
+    # repeats after one period to 1 µm (its motion: 6–9 mm). (At 1e-4 it need not: wheelsets 2 and
+    # 4 may keep 5 σ of their settled scatter, up to 4 µm; measured 2 µm at the 0.14 ms map step.)
+    from railhunt.dynamics.periodic import find_periodic_orbit
+
+    sh.workers = 2
+    fine = find_periodic_orbit(sh, orb.state, orb.period, 30.0, tol=1e-5, measure=False)
+    sh.workers = 1
+    assert fine.status == "ok", fine.message
+    closure = sh.obs_matrix @ (sh.flow(fine.state[None, :], fine.period, 30.0)[0][0] - fine.state)
     assert np.max(np.abs(closure)) < 1e-6, closure
     assert np.all(orb.oscillation[:6] > 5e-3)
     # the period against the production integrator (split scheme at its automatic step): the
@@ -81,13 +89,18 @@ def test_wagon_orbit_multipliers_are_resolved(start30):
     # (difference step 1e-6), and at a step 100 times larger none is outside by more than the
     # Kolsch elements' kinks allow (measured 1.028, a primary friction state; 0.989 at 1e-6). (With
     # the default Kelvin–Voigt law "multipliers" of 20-60 that change with the step: the slow test below.)
+    # The multipliers are the return map's (floquet_split with the section, as the orbits count
+    # them): the monodromy's own trivial multiplier is not resolved on this map (0.90 at the
+    # 0.1 ms step, 1.31 at 0.14 ms; docs/continuation.md).
+    from railhunt.dynamics.periodic import floquet_split
+
     orb, sh = start30.orbit, start30.shooting
     u = sh.pack(orb.state, orb.period)
     top = []
     for eps in (1e-6, 1e-4):
         sh.fd_eps = eps
-        mu = np.linalg.eigvals(sh.linearize(u, 30.0).monodromy)
-        top.append(np.sort(np.abs(mu))[::-1][:4])
+        rest, _, _ = floquet_split(sh.linearize(u, 30.0), sh.scale[sh.active], sh.section.normal[sh.active])
+        top.append(np.abs(rest)[:4])
     sh.fd_eps = 1e-6
     assert np.all(top[0] < 1.0), top[0]
     assert np.all(top[1] < 1.05), top[1]
@@ -245,34 +258,47 @@ def test_wagon_branch_in_mu_meets_the_ramp(wagon):
 @pytest.mark.slow
 def test_kelvin_voigt_contact_breaks_the_map(wagon):
     # The evidence for the damping law (docs/continuation.md): the same cycle with N = C δ^1.5 + c δ̇
-    # has a finite-difference "multiplier" far outside the unit circle that changes with the step.
+    # (which the simulation settles on) has finite-difference "multipliers" far outside the unit
+    # circle that change with the difference step; on the Hunt–Crossley map they are below 1.05
+    # and agree (test_wagon_orbit_multipliers_are_resolved). Measured 2026-12-22, the three largest
+    # |μ| at steps 1e-6, 1e-5, 1e-4: (63.3, 1.07, 1.07), (68.0, 47.8, 5.2), (63.8, 20.1, 3.7) on the
+    # 0.14 ms map; (86.7, 8.7, 1.5), (50.9, 14.2, 1.8), (23.5, 14.9, 14.9) on the 0.1 ms map. (Until
+    # then this test compared only the largest at 1e-6 and 1e-4, which on the 0.14 ms map agree
+    # to 0.5 while the rest of the spectrum does not.)
     from railhunt.studies.wagon_continuation import wagon_start_orbit
     from railhunt.vehicle.wagon import WagonModel
 
     kv = WagonModel(wagon.params.replace(**{"contact.normal_damping_law": "kelvin_voigt"}))
     assert WagonModel().params.contact.normal_damping_law == "kelvin_voigt"      # the default
-    st = wagon_start_orbit(kv, 30.0, settle=20.0, tol=2e-3)
+    st = wagon_start_orbit(kv, 30.0, settle=20.0, tol=2e-3, workers=2)
     sh = st.shooting
     u = sh.pack(st.orbit.state, st.orbit.period)
     top = []
-    for eps in (1e-6, 1e-4):
+    for eps in (1e-6, 1e-5, 1e-4):
         sh.fd_eps = eps
-        top.append(np.max(np.abs(np.linalg.eigvals(sh.linearize(u, 30.0).monodromy))))
-    assert top[0] > 5.0 and abs(top[0] - top[1]) > 1.0, top
+        top.append(np.sort(np.abs(np.linalg.eigvals(sh.linearize(u, 30.0).monodromy)))[::-1][:3])
+    top = np.array(top)
+    assert np.all(top[:, 0] > 5.0), top
+    spread = max(np.max(np.abs(a - b)) for a in top for b in top)
+    assert spread > 1.0, top
 
 
 @pytest.fixture(scope="module")
 def orbits30_by_step(wagon):
-    # the cycle at 30 m/s, settled and converged on the shooting map at three RK4 steps
-    from railhunt.studies.wagon_continuation import wagon_start_orbit
+    # the cycle at 30 m/s, settled and converged on the shooting map at the default RK4 step
+    # (FLOW_DEFAULTS), the small cycle's 0.1 ms and two finer steps
+    from railhunt.studies.wagon_continuation import FLOW_DEFAULTS, wagon_start_orbit
 
-    return {dt: wagon_start_orbit(wagon, 30.0, settle=20.0, tol=1e-4, dt=dt, workers=2) for dt in (1e-4, 5e-5, 2.5e-5)}
+    steps = (FLOW_DEFAULTS["elastic"][1], 1e-4, 5e-5, 2.5e-5)
+    return {dt: wagon_start_orbit(wagon, 30.0, settle=20.0, tol=1e-4, dt=dt, workers=2) for dt in steps}
 
 
 @pytest.mark.slow
 def test_the_wagon_orbit_converges_in_the_map_step(orbits30_by_step):
-    # FLOW_DEFAULTS' claim for the 0.1 ms map: period and amplitudes within 0.05 % of RK4 at 25 µs
-    # (measured 2026-12-22: period 3e-7, wheelset amplitudes 1e-5 apart, relative).
+    # FLOW_DEFAULTS' claim for its map (0.14 ms) and the 0.1 ms one: period and amplitudes within
+    # 0.05 % of RK4 at 25 µs (measured 2026-12-22: period 5e-6 and 3e-7, wheelset amplitudes 2e-5
+    # and 1e-5 apart, relative).
+    from railhunt.studies.wagon_continuation import FLOW_DEFAULTS
     from railhunt.vehicle import layout as L
 
     def period_and_amplitudes(st):
@@ -281,8 +307,9 @@ def test_the_wagon_orbit_converges_in_the_map_step(orbits30_by_step):
         return st.orbit.period, np.array([0.5 * np.ptp(xs[:, L.ws(i, 1)]) for i in range(4)])
 
     t_ref, a_ref = period_and_amplitudes(orbits30_by_step[2.5e-5])
-    t, a = period_and_amplitudes(orbits30_by_step[1e-4])
-    assert abs(t / t_ref - 1.0) < 5e-4 and np.max(np.abs(a / a_ref - 1.0)) < 5e-4, (t, t_ref, a, a_ref)
+    for dt in (FLOW_DEFAULTS["elastic"][1], 1e-4):
+        t, a = period_and_amplitudes(orbits30_by_step[dt])
+        assert abs(t / t_ref - 1.0) < 5e-4 and np.max(np.abs(a / a_ref - 1.0)) < 5e-4, (dt, t, t_ref, a, a_ref)
     assert np.all(a_ref > 5e-3)            # the large (flange) cycle: ~6 mm
 
 
@@ -291,8 +318,9 @@ def test_the_wagon_multipliers_converge_in_the_map_step(orbits30_by_step):
     # The nontrivial multipliers converge in the map step; the trivial one (exactly 1 for the flow)
     # does not, and stability is read from the return map of the section, which has none
     # (floquet_split with the section normal, as the orbits and branches use it). Measured
-    # 2026-12-22: largest nontrivial |μ| 0.9890, 0.9893, 0.9893 at 0.1 ms, 50 µs, 25 µs; the
-    # trivial one 0.899, 1.063, 1.086 (docs/continuation.md, "Which multipliers converge").
+    # 2026-12-22: largest nontrivial |μ| 0.9891, 0.9890, 0.9893, 0.9893 at 0.14 ms, 0.1 ms, 50 µs,
+    # 25 µs; the trivial one 1.313, 0.899, 1.063, 1.086 (docs/continuation.md, "Which multipliers
+    # converge").
     from railhunt.dynamics.periodic import floquet_split
 
     lead = {}

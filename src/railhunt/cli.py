@@ -810,7 +810,7 @@ def continue_command(
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
     max_points: int = typer.Option(60, "--max-points", help="Orbits on the branch."),
     method: Optional[str] = typer.Option(None, "--method", help="Flow map: rk4_split (dry friction implicit) or rk4 (rate law); default rk4 for the elastic contact, rk4_split for the rigid."),
-    dt: Optional[float] = typer.Option(None, "--dt", help="Target step of the flow map [s] (default 1e-4 rk4 elastic, 8e-4 rk4_split rigid)."),
+    dt: Optional[float] = typer.Option(None, "--dt", help="Target step of the flow map [s] (default 1.4e-4 rk4 elastic, 8e-4 rk4_split rigid; 1e-4 for the small tread cycle)."),
     ds_max: float = typer.Option(20.0, "--ds-max", help="Largest arclength step (state scales; speed in units of 0.05 m/s)."),
     tol: Optional[float] = typer.Option(None, "--tol", help="Corrector tolerance on the scaled residual (default 1e-4; 2e-3 with the Kelvin–Voigt contact)."),
     settle: float = typer.Option(20.0, "--settle", help="Simulated time before the first orbit [s]."),

@@ -517,54 +517,80 @@ class ShootingProblem:
     def flow(self, x0s, period: float, p: float):
         """The shooting map of each row of ``x0s``: the end state of a run over T, or R φ(x0, T/2) for a
         symmetric problem; and the run statuses."""
-        out, status = self._flow(x0s, period * self.map_fraction, p, self.map_steps)
+        return self.flows([(x0s, period, p)])[0]
+
+    def flows(self, jobs):
+        """:meth:`flow` of several batches ``[(x0s, T, p), …]``, each with its own period and parameter,
+        run side by side on the threads: a linearisation's runs with T and p moved go beside its
+        columns instead of after them."""
+        res = self._flows([(x0s, period * self.map_fraction, p) for x0s, period, p in jobs], self.map_steps)
         if self.symmetry is not None:
-            out = self.symmetry.apply(out)
-        return out, status
+            res = [(self.symmetry.apply(out), status) for out, status in res]
+        return res
 
     def _flow(self, x0s, period: float, p: float, n_steps: int):
         """End states and statuses of runs of ``n_steps`` RK4 steps over ``period`` from each row of ``x0s``."""
-        x0s = np.ascontiguousarray(np.atleast_2d(x0s), dtype=float)
-        out = np.empty_like(x0s)
-        status = np.zeros(x0s.shape[0], dtype=np.int64)
-        if not (np.isfinite(period) and period > 0):
-            out[:] = np.nan
-            status[:] = -1
-            self.last_stop = (-1, float(p), f"a trial period of {period:.6g} s")
-            return out, status
-        args = self.args_of(p)
-        if self.compiled and self.workers > 1 and x0s.shape[0] >= 2 * self.workers:
+        return self._flows([(x0s, period, p)], n_steps)[0]
+
+    def _flows(self, jobs, n_steps: int):
+        """:meth:`_flow` of several batches; with ``workers`` threads the rows are shared out in
+        chunks (a batch of at least two rows per thread split in ``workers`` parts, the largest
+        chunks first), so that no thread waits while another runs a lone run after a batch."""
+        results, parts, chunks = [], [], []
+        for x0s, period, p in jobs:
+            x0s = np.ascontiguousarray(np.atleast_2d(x0s), dtype=float)
+            results.append((np.full_like(x0s, np.nan), np.full(x0s.shape[0], -1, dtype=np.int64)))
+            k = x0s.shape[0]
+            valid = bool(np.isfinite(period) and period > 0)
+            parts.append(([] if not valid else np.array_split(np.arange(k), self.workers) if k >= 2 * self.workers
+                          else [np.arange(k)]))
+        threaded = self.compiled and self.workers > 1 and sum(len(q) for q in parts) > 1
+        for b, ((x0s, period, p), idxs) in enumerate(zip(jobs, parts)):
+            if not idxs:
+                self.last_stop = (-1, float(p), f"a trial period of {period:.6g} s")
+                continue
+            args = self.args_of(p)
+            x0s = np.atleast_2d(x0s)
+            # every thread its own copy of the model's work arrays, made here before the next
+            # batch's args_of and not on the thread
+            chunks += [(b, idx, x0s[idx], float(period), _copy_args(args) if threaded else args) for idx in idxs]
+        if threaded:
             from concurrent.futures import ThreadPoolExecutor
 
-            parts = np.array_split(np.arange(x0s.shape[0]), self.workers)
             if self._pool is None:
                 self._pool = ThreadPoolExecutor(self.workers)
+            chunks.sort(key=lambda c: -c[1].size)
+            done = list(self._pool.map(lambda c: self._run_chunk(c[2], c[3], n_steps, c[4], True), chunks))
+        else:
+            done = [self._run_chunk(c[2], c[3], n_steps, c[4], False) for c in chunks]
+        for (b, idx, *_), (o, st) in zip(chunks, done):
+            results[b][0][idx], results[b][1][idx] = o, st
+            self.n_runs += idx.size
+        for (_, _, p), (_, status), idxs in zip(jobs, results, parts):
+            bad = np.nonzero(status)[0]
+            if bad.size and idxs:
+                self.last_stop = (int(status[bad[0]]), float(p), "")
+        return results
 
-            def run(idx):
-                o = np.empty((idx.size, self.n))
-                st = np.zeros(idx.size, dtype=np.int64)
-                flow_end_states_nogil(self.rhs, self.hook, self.start, self.check,
-                                      np.ascontiguousarray(x0s[idx]), float(period), n_steps,
-                                      _copy_args(args), o, st)
-                return idx, o, st
-
-            for idx, o, st in self._pool.map(run, parts):
-                out[idx], status[idx] = o, st
-        elif self.compiled:
-            self._kernel(self.rhs, self.hook, self.start, self.check, x0s, float(period), n_steps, args,
-                         out, status)
-        else:       # the plain-Python twin of flow_end_states, on the integrator's py_func
-            rhs, hook, start, check = self.rhs.py_func, self.hook.py_func, self.start.py_func, self.check.py_func
-            for c in range(x0s.shape[0]):
-                x0 = x0s[c].copy()
-                start(0.0, x0, args)
-                _, xs, ns, code, _ = rk4_hooked.py_func(rhs, hook, check, x0, 0.0, float(period),
-                                                        float(period) / n_steps, n_steps, args)
-                status[c] = code
-                out[c] = xs[ns - 1] if code == 0 else np.nan
-        self.n_runs += x0s.shape[0]
-        if np.any(status != 0):
-            self.last_stop = (int(status[np.nonzero(status)[0][0]]), float(p), "")
+    def _run_chunk(self, x0s, period: float, n_steps: int, args, threaded: bool):
+        """End states (NaN where a run stopped) and statuses of runs from the rows of ``x0s``
+        (:meth:`_flows`): by the kernel that releases the GIL (on a thread), by the compiled kernel,
+        or as plain Python on the integrator's ``py_func``."""
+        x0s = np.ascontiguousarray(x0s)
+        out = np.empty_like(x0s)
+        status = np.zeros(x0s.shape[0], dtype=np.int64)
+        if self.compiled:
+            kern = flow_end_states_nogil if threaded else self._kernel
+            kern(self.rhs, self.hook, self.start, self.check, x0s, period, n_steps, args, out, status)
+            return out, status
+        rhs, hook, start, check = self.rhs.py_func, self.hook.py_func, self.start.py_func, self.check.py_func
+        for c in range(x0s.shape[0]):
+            x0 = x0s[c].copy()
+            start(0.0, x0, args)
+            _, xs, ns, code, _ = rk4_hooked.py_func(rhs, hook, check, x0, 0.0, period, period / n_steps, n_steps,
+                                                    args)
+            status[c] = code
+            out[c] = xs[ns - 1] if code == 0 else np.nan
         return out, status
 
     def stop_text(self) -> str:
@@ -636,13 +662,14 @@ class ShootingProblem:
                 back = np.repeat(x0[None, :], na, axis=0)
                 back[np.arange(na), self.active] -= h[self.active]
                 cols = np.vstack([cols, back])
-            ends, st = self.flow(cols, period, p)
-            end = ends[0]
-            endT, stT = self.flow(x0[None, :], period + hT, p)
-            endp, stp = self.flow(x0[None, :], period, p + hp)
+            one = x0[None, :]
+            jobs = [(cols, period, p), (one, period + hT, p), (one, period, p + hp)]
             if self.fd == "central":
-                endTm, _ = self.flow(x0[None, :], period - hT, p)
-                endpm, _ = self.flow(x0[None, :], period, p - hp)
+                jobs += [(one, period - hT, p), (one, period, p - hp)]
+            (ends, st), (endT, stT), (endp, stp), *minus = self.flows(jobs)
+            end = ends[0]
+            if self.fd == "central":
+                (endTm, _), (endpm, _) = minus
                 mono = ((ends[1:na + 1] - ends[na + 1:]) / (2.0 * h[self.active])[:, None]).T[self.active]
                 d_t = ((endT[0] - endTm[0]) / (2.0 * hT))[self.active]
                 d_p = ((endp[0] - endpm[0]) / (2.0 * hp))[self.active]

@@ -66,8 +66,13 @@ WAGON_SECTION_STATE = "bogie1_y"
 #: lift off and strike the rail several times per period (peak normal forces of 100–400 kN at 22–30 m/s);
 #: the split scheme at its usual 0.8 ms steps does not resolve these impacts (its flow map jumps:
 #: finite differences of the flow grow like 1/step), RK4 with the rate form of the friction law at
-#: 0.1 ms does (period and amplitudes within 0.05 % of RK4 at 25 µs, measured at 22 and 30 m/s).
-FLOW_DEFAULTS = {"rigid": ("rk4_split", 8e-4), "elastic": ("rk4", 1e-4)}
+#: 0.14 ms does (docs/continuation.md, "Which multipliers converge in the map step?": at 30 m/s the
+#: period within 5e-6 and the amplitudes within 2e-5 of RK4 at 25 µs, the largest nontrivial
+#: multipliers within 2e-4 at 30 m/s and 1.7e-3 at 20 m/s, against a stability margin of 0.02;
+#: RK4 stays stable up to 0.24 ms at the stiffest point of the orbit at 17.52 m/s). At 0.2 ms the
+#: orbit still converges but the multipliers do not (two of the orbit at 19.75 m/s outside 1.02).
+#: Until 2026-12-22 the step was 0.1 ms, the small cycle's still (:data:`SMALL_CYCLE_START`).
+FLOW_DEFAULTS = {"rigid": ("rk4_split", 8e-4), "elastic": ("rk4", 1.4e-4)}
 
 #: Corrector tolerance per contact formulation and damping law (scaled residual,
 #: :func:`wagon_branch`): Newton's method on the Hunt–Crossley contact reaches 1e-5–1e-4; on the
@@ -83,8 +88,10 @@ CONTINUATION_CONTACT = {"contact.normal_damping_law": "hunt_crossley"}
 #: (docs/continuation.md, "The small cycle"): a 0.1 mm perturbation, 60 s of settling (after 20 s
 #: its section states still scatter up to 600 times more than on the cycle) and multipliers
 #: resolved to 2e-3 (measured: the trivial one within 4e-4 of 1, forward and central differences
-#: within 1e-4), followed with the secant predictor (as measured). Keywords of :func:`wagon_branch`.
-SMALL_CYCLE_START = {"perturb_y": 1e-4, "settle": 60.0, "stability_tol": 2e-3, "predictor": "secant"}
+#: within 1e-4), followed with the secant predictor, on the 0.1 ms map (as measured: the torus
+#: bifurcation needs multipliers to ~5e-4, finer than the 0.14 ms map of :data:`FLOW_DEFAULTS`
+#: resolves them). Keywords of :func:`wagon_branch`.
+SMALL_CYCLE_START = {"perturb_y": 1e-4, "settle": 60.0, "stability_tol": 2e-3, "predictor": "secant", "dt": 1e-4}
 
 #: Standard deviations of a state's return jitter on the settled motion that its residual may keep
 #: (:func:`residual_scales`).
