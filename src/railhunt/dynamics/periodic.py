@@ -528,29 +528,30 @@ class ShootingProblem:
             res = [(self.symmetry.apply(out), status) for out, status in res]
         return res
 
-    def _flow(self, x0s, period: float, p: float, n_steps: int):
-        """End states and statuses of runs of ``n_steps`` RK4 steps over ``period`` from each row of ``x0s``."""
-        return self._flows([(x0s, period, p)], n_steps)[0]
-
     def _flows(self, jobs, n_steps: int):
-        """:meth:`_flow` of several batches; with ``workers`` threads the rows are shared out in
-        chunks (a batch of at least two rows per thread split in ``workers`` parts, the largest
-        chunks first), so that no thread waits while another runs a lone run after a batch."""
-        results, parts, chunks = [], [], []
-        for x0s, period, p in jobs:
+        """End states and statuses of runs of ``n_steps`` RK4 steps over each batch's period from
+        each row of its ``x0s``. With ``workers`` threads the rows are shared out in chunks (a
+        batch of at least two rows per thread split in ``workers`` parts, the largest chunks
+        first), so that no thread waits while another runs a lone run after a batch."""
+        results, parts, starts = [], [], []
+        for x0s, period, _ in jobs:
             x0s = np.ascontiguousarray(np.atleast_2d(x0s), dtype=float)
-            results.append((np.full_like(x0s, np.nan), np.full(x0s.shape[0], -1, dtype=np.int64)))
             k = x0s.shape[0]
-            valid = bool(np.isfinite(period) and period > 0)
-            parts.append(([] if not valid else np.array_split(np.arange(k), self.workers) if k >= 2 * self.workers
-                          else [np.arange(k)]))
+            starts.append(x0s)
+            results.append((np.full_like(x0s, np.nan), np.full(k, -1, dtype=np.int64)))
+            if not (np.isfinite(period) and period > 0):
+                parts.append([])
+            elif k >= 2 * self.workers:
+                parts.append(np.array_split(np.arange(k), self.workers))
+            else:
+                parts.append([np.arange(k)])
         threaded = self.compiled and self.workers > 1 and sum(len(q) for q in parts) > 1
-        for b, ((x0s, period, p), idxs) in enumerate(zip(jobs, parts)):
+        chunks = []
+        for b, ((_, period, p), x0s, idxs) in enumerate(zip(jobs, starts, parts)):
             if not idxs:
                 self.last_stop = (-1, float(p), f"a trial period of {period:.6g} s")
                 continue
             args = self.args_of(p)
-            x0s = np.atleast_2d(x0s)
             # every thread its own copy of the model's work arrays, made here before the next
             # batch's args_of and not on the thread
             chunks += [(b, idx, x0s[idx], float(period), _copy_args(args) if threaded else args) for idx in idxs]
@@ -576,7 +577,6 @@ class ShootingProblem:
         """End states (NaN where a run stopped) and statuses of runs from the rows of ``x0s``
         (:meth:`_flows`): by the kernel that releases the GIL (on a thread), by the compiled kernel,
         or as plain Python on the integrator's ``py_func``."""
-        x0s = np.ascontiguousarray(x0s)
         out = np.empty_like(x0s)
         status = np.zeros(x0s.shape[0], dtype=np.int64)
         if self.compiled:
