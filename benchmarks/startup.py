@@ -37,7 +37,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parents[1]
 CLI = "from railhunt.cli import main; main()"
-HEAVY = ("matplotlib", "xarray", "dask", "scipy", "numba", "railhunt.report.build")
+HEAVY = ("matplotlib", "xarray", "dask", "scipy", "numba", "railhunt.report.page")
 TARGETS = {"railhunt --help": 0.3, "bad vehicle file (unknown key): error": 0.5,
            "bad vehicle file (negative mass): error": 0.5, "simulate Y25: overhead": 1.0,
            "simulate Y25 --no-plots: overhead": 1.0, "simulate --vehicle wickens_wheelset: overhead": 1.0}

@@ -192,8 +192,8 @@ def test_critical_speed_writes_the_bands_of_an_uncertainty_run(capsys, tmp_path)
 def test_the_report_tables_carry_the_bands(tmp_path):
     """The report's bands table and its seed-comparison rows read the bands; the seed is cited by
     its title."""
-    from railhunt.report.bands import SEED_TITLE, band_paragraph, band_rows
-    from railhunt.report.build import _comparison_rows
+    from railhunt.report.bands import band_paragraph, band_rows
+    from railhunt.report.seed import SEED_TITLE, comparison_rows
 
     q = {"nonlinear": {"status": "unconverged", "sample_quantiles": {"q05": 16.6, "q50": 17.4, "q95": 18.7},
                        "runs_with_value": 12, "total": {"contact.gauge": 0.8, "contact.friction_coefficient": 0.2,
@@ -206,7 +206,7 @@ def test_the_report_tables_carry_the_bands(tmp_path):
     assert rows[0][2] == "16.6 / 17.4 / 18.7" and rows[0][3].startswith("gauge 0.80, μ 0.20")
     assert "12 runs (the runs themselves, unconverged)" == rows[0][4] and rows[0][5].startswith("17 m/s")
     assert SEED_TITLE in band_paragraph(bands)
-    cmp = {r[0]: r[1] for r in _comparison_rows(with_bands(n, bands))}
+    cmp = {r[0]: r[1] for r in comparison_rows(with_bands(n, bands))}
     assert cmp["nonlinear critical speed (first saddle node)"] == "17.2 m/s (16.6–18.7 over gauge, μ and pivot height)"
     assert "± 0.05" in cmp["onset of hunting of the perturbed wagon"]      # no band: the ± stays
 

@@ -14,7 +14,7 @@ from railhunt.vehicle.description import description_path
 
 #: Modules whose import costs tenths of a second to seconds (or compiles kernels).
 HEAVY = ("matplotlib", "xarray", "dask", "distributed", "scipy", "numba", "pandas", "h5py",
-         "railhunt.report.build", "railhunt.vehicle.kernel", "railhunt.vehicle.model", "railhunt.studies.simulate")
+         "railhunt.report.page", "railhunt.report.seed", "railhunt.vehicle.kernel", "railhunt.vehicle.model", "railhunt.studies.simulate")
 
 _PROBE = """
 import json, sys
@@ -86,9 +86,9 @@ def test_bad_parameter_file_is_refused_before_heavy_work(tmp_path):
 
 def test_report_sections_have_one_definition():
     """The CLI's help reads the report's sections from the light module that the report uses."""
-    from railhunt.report import build, sections
+    from railhunt.report import builder, sections
 
-    assert build.SECTIONS is sections.SECTIONS
+    assert builder.SECTIONS is sections.SECTIONS
 
 
 _CACHE_STATS = """

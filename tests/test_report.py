@@ -6,6 +6,7 @@ import json
 import math
 import re
 import subprocess
+from pathlib import Path
 
 import matplotlib
 import numpy as np
@@ -15,12 +16,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from railhunt import __version__  # noqa: E402
-from railhunt.report import build, builder  # noqa: E402
+from railhunt.errors import RailhuntInputError  # noqa: E402
+from railhunt.report import builder, page, seed  # noqa: E402
+from railhunt.report.sections import SECTIONS, report_sections  # noqa: E402
 from railhunt.report.check import find_chromium, image_sources, missing_images, render  # noqa: E402
 from railhunt.vehicle.parameters import load_parameters  # noqa: E402
 from test_cli_contact import assert_one_line_error, run  # noqa: E402
 
-TWO_AXLE = build.Path(__file__).parent / "data" / "vehicles" / "two_axle.toml"
+TWO_AXLE = Path(__file__).parent / "data" / "vehicles" / "two_axle.toml"
 
 
 @pytest.fixture(scope="module")
@@ -57,11 +60,11 @@ def synthetic_report(tmp_path, y25):
     for k, cap in enumerate(CAPTIONS):
         name = f"fig{k}.png"
         _png(tmp_path / name)
-        s = build.Section(f"Section {k}", text=[f"Paragraph with **bold** and `code` {k}."],
+        s = page.Section(f"Section {k}", text=[f"Paragraph with **bold** and `code` {k}."],
                           figures=[(name, cap)], tables=[(["V [m/s]", "max |y| [mm]"], [["25", "1.5"]])])
         sections.append(s)
     sections[-1].text.append("<pre>Traceback (most recent call last):\n  x &lt; y\n</pre>")
-    res = build.ReportResult(tmp_path, sections, {"conicity": {2.0: 0.2}}, 12.0, complete=False)
+    res = page.ReportResult(tmp_path, sections, {"conicity": {2.0: 0.2}}, 12.0, complete=False)
     builder.write_report(res, y25)
     return tmp_path / "report.html"
 
@@ -94,40 +97,40 @@ def test_chromium_loads_every_image(synthetic_report):
 
 
 def test_header_names_version_date_commit_and_parameters(tmp_path):
-    rows = dict(build.provenance(None))
+    rows = dict(page.provenance(None))
     assert rows["railhunt"] == __version__
     assert re.match(r"\d{4}-\d\d-\d\d \d\d:\d\d", rows["date"])
     assert "embedded" in rows["parameter file"]
-    in_git = subprocess.run(["git", "-C", str(build.Path(build.__file__).parent), "rev-parse", "HEAD"],
+    in_git = subprocess.run(["git", "-C", str(Path(page.__file__).parent), "rev-parse", "HEAD"],
                             capture_output=True).returncode == 0
     assert ("commit" in rows) == in_git
     f = tmp_path / "p.toml"
-    assert dict(build.provenance(f))["parameter file"] == str(f.resolve())
+    assert dict(page.provenance(f))["parameter file"] == str(f.resolve())
 
 
 def test_unknown_section_is_an_error_listing_the_valid_ones(tmp_path):
     proc = run("report", "--sections", "foo", "--out", tmp_path / "r")
-    assert_one_line_error(proc, "'foo'", *build.SECTIONS)
+    assert_one_line_error(proc, "'foo'", *SECTIONS)
     assert not (tmp_path / "r").exists()
-    with pytest.raises(build.RailhuntInputError, match="valid sections"):
-        build.report_sections(["contact", "chaso"])
-    assert build.report_sections(["frequency"]) == {"frequency", "sweep"}   # it needs the sweep
-    assert build.report_sections(["continuation"]) == {"continuation", "critical"}   # it starts from a cycle found
-    assert build.report_sections(["run25"]) == {"run"}                      # the former name still works
+    with pytest.raises(RailhuntInputError, match="valid sections"):
+        report_sections(["contact", "chaso"])
+    assert report_sections(["frequency"]) == {"frequency", "sweep"}   # it needs the sweep
+    assert report_sections(["continuation"]) == {"continuation", "critical"}   # it starts from a cycle found
+    assert report_sections(["run25"]) == {"run"}                      # the former name still works
     # the same sections for every vehicle: a described one refuses a wrong name the same way
     proc = run("report", "--vehicle", TWO_AXLE, "--sections", "linear", "--out", tmp_path / "r2")
-    assert_one_line_error(proc, "'linear'", *build.SECTIONS)
+    assert_one_line_error(proc, "'linear'", *SECTIONS)
     assert not (tmp_path / "r2").exists()
 
 
 def test_partial_report_speaks_only_of_what_it_computed(y25, two_axle):
     n = {"conicity": {1.0: 0.1, 2.0: 0.2}}
-    rows = build._comparison_rows(n)
+    rows = seed.comparison_rows(n)
     assert [r[0] for r in rows] == ["equivalent conicity at 2 mm"]
-    assert build._differences(n) == ""
-    res = build.ReportResult(build.Path("."), [build.Section("Contact geometry")], n, 1.0, complete=False)
+    assert seed.differences(n) == ""
+    res = page.ReportResult(Path("."), [page.Section("Contact geometry")], n, 1.0, complete=False)
     md = builder._markdown(res, y25)
-    from railhunt.report.bands import SEED_TITLE
+    from railhunt.report.seed import SEED_TITLE
 
     assert SEED_TITLE in md                  # the seed is cited by its title, which names critical speeds
     for word in ("chaos", "divergence", "saddle", "hunting", "critical speed"):
@@ -135,12 +138,12 @@ def test_partial_report_speaks_only_of_what_it_computed(y25, two_axle):
     assert "Partial report (Contact geometry)" in md
     # and a computed "none found" still says so
     n2 = {"chaos_from_m_s": float("nan"), "divergence": "dt 5e-05 s: none up to 57 m/s"}
-    assert any("none found" in r[1] for r in build._comparison_rows(n2))
-    assert "periodic hunting" in build._differences(n2)
+    assert any("none found" in r[1] for r in seed.comparison_rows(n2))
+    assert "periodic hunting" in seed.differences(n2)
     # the paper's table belongs to the seed's wagon, by its description ([vehicle] reference), not
     # to the vehicle's name: a user's vehicle with the same numbers gets none
     assert builder.is_seed(y25) and not builder.is_seed(two_axle)
-    md2 = builder._markdown(build.ReportResult(build.Path("."), [build.Section("Contact geometry")], n, 1.0,
+    md2 = builder._markdown(page.ReportResult(Path("."), [page.Section("Contact geometry")], n, 1.0,
                                                complete=False), two_axle)
     assert SEED_TITLE not in md2 and "paper" not in md2.lower()
     assert "description: " in md2 and "two_axle.toml" in md2 and "parameter file" not in md2
@@ -153,11 +156,11 @@ def test_differences_follow_the_order_of_the_speeds():
     compared with the onset, and the fold of the tread cycle is not called a band of coexistence."""
     n = {"nonlinear_critical_speed_m_s": 17.2, "hunting_onset_m_s": 25.97, "linear_critical_speed_m_s": 39.77,
          "saddle_node_upper_m_s": 52.9}
-    text = build._differences(n)
+    text = seed.differences(n)
     assert "straight to the flange cycle at 26.0 m/s" in text and "is left for the flange cycle above 52.9 m/s" in text
     assert "band of" not in text
     seed_like = dict(n, hunting_onset_m_s=20.9, saddle_node_upper_m_s=24.1, linear_critical_speed_m_s=float("nan"))
-    assert "a band of 6.9 m/s" in build._differences(seed_like)
+    assert "a band of 6.9 m/s" in seed.differences(seed_like)
 
 
 def test_contact_section_report_renders(tmp_path, y25):
@@ -179,7 +182,7 @@ def test_contact_section_report_renders(tmp_path, y25):
 def test_no_report_time_is_typed_by_hand():
     """The report's wall time is measured by each report (its foot and numbers.json), not quoted
     from an earlier machine (issue 29: the README's and --help's typed minutes went stale)."""
-    page = (build.Path(__file__).resolve().parents[1] / "docs" / "report.md").read_text()
+    page = (Path(__file__).resolve().parents[1] / "docs" / "report.md").read_text()
     help_text = " ".join(run("report", "--help").stdout.split())
     for text in (page, help_text):
         assert not re.search(r"\d+(\.\d+)? min(utes)? on 2 cores", text)
@@ -381,7 +384,7 @@ def test_chaos_study_runs_on_a_user_vehicle(two_axle):
 def test_bands_on_a_user_vehicle_page(tmp_path, two_axle, y25):
     """--bands gives every vehicle's page the bands table and numbers.json the bands; the paper's
     column and citation belong to the seed's wagon only."""
-    from railhunt.report.bands import SEED_TITLE
+    from railhunt.report.seed import SEED_TITLE
     from railhunt.studies.bands import load_bands
     from test_bands import _summary
 
@@ -390,14 +393,14 @@ def test_bands_on_a_user_vehicle_page(tmp_path, two_axle, y25):
                                                         "geometry.pivot_height": 0.0}}}
     bands = load_bands(_summary(tmp_path, q))
     n = {"nonlinear_critical_speed_m_s": 62.98, "nonlinear_critical_speed_uncertainty_m_s": 0.08}
-    for model, seed in ((two_axle, False), (y25, True)):
-        out = tmp_path / ("seed" if seed else "user")
+    for model, is_seed in ((two_axle, False), (y25, True)):
+        out = tmp_path / ("seed" if is_seed else "user")
         out.mkdir()
-        res = build.ReportResult(out, [build.Section("Critical speeds")], dict(n), 1.0, complete=False, bands=bands)
+        res = page.ReportResult(out, [page.Section("Critical speeds")], dict(n), 1.0, complete=False, bands=bands)
         builder.write_report(res, model)
         md = (out / "report.md").read_text()
         assert "## The headline numbers with their bands" in md and "63.0 m/s (61.0–65.5 over" in md
-        assert (SEED_TITLE in md) == seed and ("| the paper |" in md) == seed
+        assert (SEED_TITLE in md) == is_seed and ("| the paper |" in md) == is_seed
         numbers = json.loads((out / "numbers.json").read_text())
         assert numbers["nonlinear"]["band"] == [61.0, 65.5] and numbers["nonlinear_critical_speed_m_s"] == 62.98
 
@@ -429,7 +432,7 @@ def test_reference_of_a_description_is_checked(tmp_path):
     text = TWO_AXLE.read_text().replace('gravity = "g"', 'gravity = "g"\nreference = "dytsi"', 1)
     bad = tmp_path / "bad.toml"
     bad.write_text(text)
-    with pytest.raises(build.RailhuntInputError, match=r"reference must be one of seed, not 'dytsi'"):
+    with pytest.raises(RailhuntInputError, match=r"reference must be one of seed, not 'dytsi'"):
         load_description(bad)
     proc = run("report", "--vehicle", bad, "--sections", "contact", "--out", tmp_path / "r")
     assert_one_line_error(proc, "reference")

@@ -13,7 +13,7 @@ def __getattr__(name):
 
         return builder.build_report
     if name in __all__:
-        from railhunt.report import build
+        from railhunt.report import seed
 
-        return getattr(build, name)
+        return getattr(seed, name)
     raise AttributeError(f"module 'railhunt.report' has no attribute {name!r}")

@@ -1,16 +1,15 @@
-"""The report's table of the headline numbers with their bands (issue 27, item 2), and the seed
-paper as the report cites it."""
+"""The report's table of the headline numbers with their bands (issue 27, item 2)."""
 from __future__ import annotations
 
 import math
 
+from railhunt.report.seed import SEED, SEED_TITLE
 from railhunt.studies.bands import SUMMARY_KEYS, with_bands, words
 
-#: The seed paper, cited by its title (the seed text in the project names no authors).
-SEED_TITLE = "Critical speed and limit cycles in the empty Y25-freight wagon"
 #: The seed's numbers each quantity stands against [m/s] and what the seed calls it.
-SEED_VALUES = {"nonlinear": (17.0, "first saddle node, ramp down (§4.1)"),
-               "onset": (20.9, "limit cycle from 20.9 m/s in its perturbed runs, its 'linear critical speed' (§4.1)"),
+SEED_VALUES = {"nonlinear": (SEED["nonlinear_critical_speed_m_s"][0], "first saddle node, ramp down (§4.1)"),
+               "onset": (SEED["linear_critical_speed_m_s"][0],
+                         "limit cycle from 20.9 m/s in its perturbed runs, its 'linear critical speed' (§4.1)"),
                "linear": (None, "not computed by the paper")}
 LABELS = {"linear": "linear critical speed (eigenvalues)", "nonlinear": "nonlinear critical speed",
           "onset": "onset of hunting for the start"}

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from railhunt.report.build import (ReportResult, Section, _comparison_rows, _differences, _fmt, _html, _md_figure,
-                                   _md_table, _ranges, _speed_ranges, provenance, safety_text)
+from railhunt.report.page import (ReportResult, Section, _fmt, _html, _md_figure, _md_table, _ranges, _speed_ranges,
+                                  provenance, safety_text)
 from railhunt.report.sections import SECTIONS, report_sections
 from railhunt.text import body_name as body_words
 from railhunt.text import kmh, plain, speed_g, speed_pm
@@ -511,14 +511,14 @@ def _markdown(res: ReportResult, model, params_file=None) -> str:
             lines += ["## The headline numbers with their bands", "", band_paragraph(res.bands, seed=is_seed(model)), ""]
             lines += _md_table(header, brows)
     if is_seed(model):
-        from railhunt.report.bands import SEED_TITLE
+        from railhunt.report.seed import SEED_TITLE, comparison_rows, differences
         from railhunt.studies.bands import with_bands
 
-        crows = _comparison_rows(with_bands(res.numbers, res.bands) if res.bands else res.numbers)
+        crows = comparison_rows(with_bands(res.numbers, res.bands) if res.bands else res.numbers)
         if crows:
             lines += ["## This model beside the paper", "", f"The paper: *{SEED_TITLE}* (its §4–5).", ""]
             lines += _md_table(["quantity", "railhunt", "paper", "source / note"], crows)
-            diff = _differences(res.numbers)
+            diff = differences(res.numbers)
             if diff:
                 lines += [diff, ""]
     for s in res.sections:

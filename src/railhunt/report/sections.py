@@ -1,5 +1,5 @@
 """The report's sections and its measured wall times: what ``railhunt report --help`` quotes and
-``--sections`` checks, kept apart from :mod:`railhunt.report.build` so that the command line can
+``--sections`` checks, kept apart from :mod:`railhunt.report.builder` so that the command line can
 read them without importing the analyses (it imports nothing but the error class)."""
 from __future__ import annotations
 

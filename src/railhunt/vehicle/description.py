@@ -66,7 +66,7 @@ _CONTACT_KEYS = {
 _VEHICLE_KEYS = {"name", "description", "source", "parameters", "gravity", "link_moments", "normal_iterations",
                  "report_speeds", "category", "curve_geometry", "reference"}
 #: Values of ``[vehicle] reference``: the published model the description reproduces, whose numbers
-#: the report sets beside its own ("seed": the seed paper's Y25 wagon, railhunt.report.build.SEED).
+#: the report sets beside its own ("seed": the seed paper's Y25 wagon, railhunt.report.seed.SEED).
 REFERENCES = ("seed",)
 #: Vehicle categories of Prud'homme's limit of the track-shifting force (EN 14363 §7.5: α = 0.85 for
 #: freight wagons, 1 for the others); a description without one is a freight wagon (the stricter α).
