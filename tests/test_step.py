@@ -133,6 +133,10 @@ def test_a_step_whose_accuracy_is_not_shown_says_so(wagon, monkeypatch):
     assert not r.step.checked and not r.step_shown and r.step.difference > S.CHECK_TOLERANCE
     assert "accuracy is not shown" in r.message and "still differ" in r.message
     assert "not shown at 1 speed(s) (100 m/s" in H.steps_not_shown_note([r])
+    # a critical speed bracketed by that run is a contradiction (status "warning"); one bracketed
+    # elsewhere only carries the note
+    assert "not shown at the bracket's end(s) 100.00 m/s" in H.bracket_steps_not_shown([r], (99.9, 100.0))[0]
+    assert H.bracket_steps_not_shown([r], (17.1, 17.2)) == []
     assert r.to_xarray().attrs["dt_checked"] == 0
     # a given step is the caller's: not checked, and not flagged either
     g = H.run(wagon, 40.0, 0.5, dt=2.5e-4)

@@ -1065,6 +1065,8 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
                        f"{b.bracket[0]:.2f} and {b.bracket[1]:.2f} m/s ({b.end} below); {len(search.branches)} "
                        f"branch(es): {listed}{more}")
     res.checks = result_checks(res, linear_speed)
+    if np.isfinite(res.critical_speed):
+        res.checks += bracket_steps_not_shown(search.trials, res.bracket)
     if res.status != "failed":
         res.status = "warning" if res.checks else "ok"
         res.message = f"{res.status}: {res.message}"
@@ -1073,6 +1075,19 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
     res.message += steps_not_shown_note(search.trials)
     res.wall_s = time.perf_counter() - t0
     return res
+
+
+def bracket_steps_not_shown(runs, bracket) -> list[str]:
+    """The contradiction of a speed bracketed by runs whose automatic step's accuracy is not shown:
+    the bracket's two ends are the runs the answer rests on (a run elsewhere only starts the next
+    one, whose own settling forgets its error), so their steps must be shown."""
+    ends = [r for r in runs if any(abs(r.speed - b) < 1e-9 for b in bracket)
+            and r.step is not None and r.step.rule == "automatic" and not r.step.checked]
+    if not ends:
+        return []
+    return [f"the automatic step's accuracy is not shown at the bracket's end(s) "
+            + ", ".join(f"{v:.2f}" for v in sorted({r.speed for r in ends})) + " m/s (give --dt, or check with a "
+            "smaller one)"]
 
 
 def steps_not_shown_note(runs) -> str:
