@@ -9,6 +9,7 @@ Levitan 1999), and against chaospy's own Sobol' indices of the same expansion.
 """
 import math
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -308,3 +309,28 @@ def test_the_nonlinear_quantity_starts_above_the_linear_one():
     assert v == pytest.approx(_wickens_speed(0.2), rel=1e-3)
     assert math.isnan(float(ds["nonlinear"]))
     assert str(ds["nonlinear_message"].values).startswith(f"failed: no sustained cycle at {1.05 * v:g} m/s")
+
+
+def test_the_step_of_the_runs_is_an_option(capsys, tmp_path, monkeypatch):
+    """--dt reaches every run of the nonlinear and onset quantities, enters the samples' identity
+    (an automatic step keeps the identity runs had before), and a bad one is a one-line error."""
+    refused(capsys, "uncertainty", "--vehicle", "wickens_wheelset", "--vary", "conicity=0.15:0.25", "--qoi", "nonlinear",
+            "--dt", "0", "--scheduler", "serial", "--out", tmp_path / "o", words=["dt must be positive"])
+    from railhunt.studies import vehicle_hunting, vehicle_onset
+    from railhunt.vehicle.description import description_path
+
+    seen = []
+    monkeypatch.setattr(vehicle_hunting, "nonlinear_critical_speed",
+                        lambda *a, **k: seen.append(("nonlinear", k["dt"])) or SimpleNamespace(
+                            status="ok", critical_speed=30.0, message="ok"))
+    monkeypatch.setattr(vehicle_onset, "hunting_onset",
+                        lambda *a, **k: seen.append(("onset", k["dt"])) or SimpleNamespace(
+                            status="ok", speed=40.0, message="ok"))
+    UQ.uncertainty_task("0.2", vehicle=str(description_path("wickens_wheelset")), names=("conicity",), fixed={},
+                        qois=("linear", "nonlinear", "onset"), options=UQ.QoIOptions(dt=2e-4))
+    assert seen == [("nonlinear", 2e-4), ("onset", 2e-4)]
+    desc = SimpleNamespace(source="[vehicle]\nname = 'x'\n")
+    key = lambda o: UQ._fingerprint(desc, ("conicity",), {}, ("linear", "nonlinear"), o)  # noqa: E731
+    assert key(UQ.QoIOptions()) != key(UQ.QoIOptions(dt=2e-4))
+    linear_only = lambda o: UQ._fingerprint(desc, ("conicity",), {}, ("linear",), o)  # noqa: E731
+    assert linear_only(UQ.QoIOptions()) == linear_only(UQ.QoIOptions(dt=2e-4))     # no run of its own

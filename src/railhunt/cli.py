@@ -996,6 +996,7 @@ def uncertainty_command(
     order: int = typer.Option(4, "--order", help="Largest order of the polynomial chaos (lower where the runs are too few: 2 per term)."),
     speeds: str = typer.Option("10:250", "--speeds", help="LO:HI [m/s]: the range searched for the linear critical speed; the nonlinear one is followed down to LO."),
     settings: Optional[list[str]] = typer.Option(None, "--set", help="Fix another parameter of the description, key=value in its units; repeatable."),
+    dt: Optional[float] = typer.Option(None, "--dt", help="Fixed step of the nonlinear critical speed's and the onset's runs [s] (default: automatic, sized and checked by step doubling)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP),
     workers: Optional[int] = typer.Option(None, "--workers", help="Workers of the local cluster, at least 1 (default: all cores)."),
     connect_timeout: float = typer.Option(5.0, "--connect-timeout", help=_TIMEOUT_HELP),
@@ -1017,7 +1018,7 @@ def uncertainty_command(
         inputs += read_uncertain_toml(uncertain)
     lo, hi = _speed_range(speeds)
     options = UQ.QoIOptions(v_lo=lo, v_hi=hi, onset_amplitude=1e-3 * start_amplitude, nonlinear_start=nonlinear_start,
-                            nonlinear_probes=probes)
+                            nonlinear_probes=probes, dt=dt)
     fixed = cli_vehicle._settings(settings) or None
     qois = UQ.check_design(qoi, samples, method, order)      # mistakes are errors before anything runs
     UQ.check_inputs(vehicle, inputs, fixed)

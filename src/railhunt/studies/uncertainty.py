@@ -41,7 +41,8 @@ KEY_DIGITS = 12
 #: Options added after the first studies were run → the quantity they belong to: they enter a
 #: sample's fingerprint only where that quantity is computed (so older runs are still loaded).
 LATER_OPTIONS = {"onset_amplitude": "onset", "onset_tol": "onset", "onset_duration": "onset",
-                 "onset_hi_factor": "onset", "nonlinear_start": "nonlinear", "nonlinear_probes": "nonlinear"}
+                 "onset_hi_factor": "onset", "nonlinear_start": "nonlinear", "nonlinear_probes": "nonlinear",
+                 "dt": "nonlinear"}
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,9 @@ class QoIOptions:
     onset_hi_factor : float
         The onset's bracket runs from the nonlinear critical speed less its tolerance to this ×
         the linear critical speed [-].
+    dt : float, optional
+        Fixed step of the nonlinear critical speed's and the onset's runs [s] (None: automatic,
+        sized and checked by step doubling per run).
     """
 
     v_lo: float = 10.0
@@ -94,6 +98,7 @@ class QoIOptions:
     onset_tol: float = 0.25
     onset_duration: float = 10.0
     onset_hi_factor: float = 1.05
+    dt: float | None = None
 
     def __post_init__(self):
         if not (math.isfinite(self.v_lo) and math.isfinite(self.v_hi) and 0 < self.v_lo < self.v_hi):
@@ -107,6 +112,8 @@ class QoIOptions:
                                                       self.v_lo < self.nonlinear_start <= self.v_hi):
             raise RailhuntInputError(f"the nonlinear search's start must lie in the speed range ({self.v_lo:g}, "
                                      f"{self.v_hi:g}] m/s, got {self.nonlinear_start!r}")
+        if self.dt is not None and not (math.isfinite(self.dt) and self.dt > 0):
+            raise RailhuntInputError(f"the time step dt must be positive [s], got {self.dt!r}")
         if self.n_grid < 3:
             raise RailhuntInputError(f"n_grid must be at least 3, got {self.n_grid}")
 
@@ -138,7 +145,7 @@ def nonlinear_critical_speed_of(model, v_start: float, options: QoIOptions):
     from railhunt.studies.vehicle_hunting import nonlinear_critical_speed
 
     r = nonlinear_critical_speed(model, v_start, options.v_lo, step=options.nonlinear_step, tol=options.nonlinear_tol,
-                                 duration=options.nonlinear_duration, probes=options.nonlinear_probes)
+                                 duration=options.nonlinear_duration, probes=options.nonlinear_probes, dt=options.dt)
     note = "" if options.nonlinear_probes else "; only the cycle of the start followed (no perturbed probes)"
     return (r.critical_speed if r.status != "failed" else math.nan), r.message + note
 
@@ -171,7 +178,7 @@ def _onset(model, options: QoIOptions, found: dict):
     # both ends run first (a scan step of the whole range), then bisection to ± onset_tol
     start = {f"{w.name}_y": float(options.onset_amplitude) for w in model.description.wheelsets}
     r = hunting_onset(model, lo, hi, perturbation=start, step=hi - lo, tol=2.0 * options.onset_tol,
-                      duration=options.onset_duration)
+                      duration=options.onset_duration, dt=options.dt)
     return (r.speed if r.status != "failed" else math.nan), r.message
 
 
@@ -474,7 +481,9 @@ def _fingerprint(desc, names, fixed, qois, options) -> str:
     text = Path(desc.source).read_text(encoding="utf-8") if Path(desc.source).is_file() else desc.source
     # options added later enter only where their quantity is computed: the runs of a study without
     # it keep the fingerprint they had before the option existed
-    opts = {k: v for k, v in options.__dict__.items() if LATER_OPTIONS.get(k, qois[0]) in qois}
+    # (an automatic step, dt None, is the one runs had before dt was an option)
+    opts = {k: v for k, v in options.__dict__.items() if LATER_OPTIONS.get(k, qois[0]) in qois
+            and not (k == "dt" and v is None)}
     blob = json.dumps({"description": hashlib.sha256(text.encode()).hexdigest(), "names": list(names),
                        "fixed": fixed, "qois": list(qois), "options": opts}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
