@@ -6,6 +6,7 @@ import pytest
 # the run cache (railhunt.solver.run_cache) stays off in the tests, so that every test computes
 # what it checks; tests/test_run_cache.py switches it on in a temporary directory
 os.environ.setdefault("RAILHUNT_NO_CACHE", "1")
+import railhunt  # noqa: E402,F401  (before numpy: its BLAS threads, railhunt/__init__.py)
 
 REPO = Path(__file__).resolve().parents[1]
 REFERENCE = Path(__file__).resolve().parent / "data"

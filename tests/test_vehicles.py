@@ -7,6 +7,7 @@
 * The Cooperrider car: facts stated in tests/data/cooperrider/MODEL.md.
 """
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,8 @@ from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle.description import build_description, builtin_vehicles, description_path, read_description_toml
 from railhunt.vehicle.model import VehicleModel
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def _closed_form(m, i, r0, b0, lam, f11, f22, ky, kpsi):
@@ -132,6 +135,22 @@ def test_no_static_equilibrium_names_the_state_its_unit_and_the_cause():
     text = str(err.value)
     assert text.startswith("car.toml: no static equilibrium found at 40 m/s:") and "\n" not in text
     assert "m/s²" in text and "nothing carries the weight of carbody, frame1, frame2" in text
+
+
+@pytest.mark.parametrize("vehicle", ["cooperrider", "tests/data/vehicles/two_axle.toml", "y25_empty"])
+def test_the_equilibrium_from_another_speeds_is_an_equilibrium(vehicle):
+    """static_equilibrium(start=) (the eigenvalue scans' one start): the state it returns is an
+    equilibrium at the new speed, as strict as a cold solve's, and the cold one's within its
+    solver's tolerance; the Y25's spin states change with speed, so its start is polished."""
+    from railhunt.vehicle.load import load_model
+
+    m = load_model(vehicle if vehicle == "y25_empty" or "/" not in vehicle else REPO / vehicle)
+    kinds = m.assembly.kinds
+    x10 = m.static_equilibrium(speed=10.0)
+    for v in (40.0, 200.0):
+        warm, cold = m.static_equilibrium(speed=v, start=x10), m.static_equilibrium(speed=v)
+        assert np.max(np.abs(m.rhs(0.0, warm, v)[kinds == 1])) <= 1e-6
+        assert np.max(np.abs(warm - cold)) < 1e-7
 
 
 def test_cooperrider_has_66_states_named_as_model_md():

@@ -1,14 +1,23 @@
 """railhunt — nonlinear dynamics of railway vehicles: hunting, limit cycles and critical speeds.
 
-Layers (an arrow only points down)::
+Layers (a module imports only from its own layer and those left of it)::
 
-    profiles/  →  contact/  →  vehicle/  →  solver/  →  analysis/  →  cli, plots, report
+    profiles/ → contact/ → solver/ → vehicle/, track/, dynamics/ → studies/ → plots/ → report/ → cli
 
 The readable front, for every vehicle (a built-in name or a description file; default the
 paper's Y25 wagon): :func:`load_model`, :func:`simulate` (one run), :func:`critical_speeds`;
 they are imported on first use.
 """
-from railhunt.errors import RailhuntInputError
+import os
+
+# One BLAS thread unless the user asks for more: the dense problems here are small (a vehicle's
+# 100-state Jacobian), and OpenBLAS's threads on shared cores made its eigenvalues 100x slower
+# (0.25 s against 2.4 ms, benchmarks/blas_threads.py). Effective when railhunt is imported before
+# numpy, as the command line and the tests do.
+for _name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+from railhunt.errors import RailhuntInputError  # noqa: E402
 
 __version__ = "0.1.0"
 

@@ -1112,9 +1112,10 @@ def linear_stability(model: VehicleModel, v_lo: float, v_hi: float, *, n_grid: i
     """Linear critical speed: eigenvalues of the assembled right-hand side at the static
     equilibrium (friction states sticking), undamped modes ignored."""
     names = [s[0] for s in model.state_table()]
+    x_lo = model.static_equilibrium(speed=v_lo)
 
     def jac(v):
-        x0 = model.static_equilibrium(speed=v)
+        x0 = model.static_equilibrium(speed=v, start=x_lo)     # the same start at every speed: order-free
         return jacobian(K.vehicle_rhs, x0, model.args([0.0], [v]))
 
     res = linear_critical_speed(jac, v_lo, v_hi, n_grid=n_grid, xtol=xtol, state_names=names, **LINEAR_MODE_FILTER)

@@ -231,12 +231,18 @@ class VehicleModel:
                 x[iw[j]] += new - old
         return x
 
-    def static_equilibrium(self, speed=10.0, tol=1e-9):
+    def static_equilibrium(self, speed=10.0, tol=1e-9, start=None):
         """The centred vehicle settled under gravity and preloads (friction states K = 0).
 
         First the coordinates a symmetric vehicle moves (vertical positions, pitch of the
         bodies, wheelset x) with the steady spin rates; if the accelerations do not vanish then
         (an asymmetric vehicle), every position except the spin angles.
+
+        ``start``: the equilibrium at another speed. On straight track the centred vehicle's
+        creep forces vanish at every speed, so its equilibrium hardly depends on the speed (the
+        spin states are deviations from V/r0): ``start`` is returned where its accelerations at
+        ``speed`` pass the same test as a solution's, and polished from there otherwise (the
+        eigenvalue scans solve one equilibrium instead of one per speed).
 
         On a curved track (:meth:`set_track`) the steady state in the curve: :meth:`steady_state`.
         """
@@ -271,6 +277,16 @@ class VehicleModel:
             d = self.rhs(0.0, x, speed)
             return np.max(np.abs(d[kinds == 1]))
 
+        if start is not None:
+            x = np.array(start, dtype=float)
+            d = self.rhs(0.0, x, speed)
+            worst = np.max(np.abs(d[kinds == 1]))
+            if worst > tol:
+                worst = solve(sym)
+                if worst > tol:
+                    worst = solve(positions)
+            if worst <= 1e3 * tol:
+                return x
         # from the rigid pose first; then with every vertical position pressed in by 10 µm: the Hertz
         # law N ∝ δ^1.5 has no stiffness at first touch, and from the rigid pose the solver can follow
         # the suspension's free vertical mode off the rails (a carbody on elastic wheelsets)
