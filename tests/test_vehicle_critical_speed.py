@@ -321,7 +321,7 @@ def test_critical_speeds_announce_each_stage_and_pass_dt_and_tol(monkeypatch):
     monkeypatch.setattr(O, "hunting_onset", stub("onset", Onset()))
     monkeypatch.setattr(U, "second_saddle_node", stub("second saddle node", Upper()))
     model = type("M", (), {"name": "stub"})()
-    res = VC.critical_speeds(model, continuation=True, dt=2.5e-4, stage=lambda name, k, n: seen.append((name, k, n)))
+    res = VC.critical_speeds(model, continuation=True, dt=2.5e-4, threads=1, stage=lambda name, k, n: seen.append((name, k, n)))
     names = list(VC.CRITICAL_SPEED_STAGES)
     assert seen == [(name, k, len(names)) for k, name in enumerate(names)]
     assert ran == [(name, k + 1) for k, name in enumerate(names)]
@@ -361,3 +361,17 @@ def test_a_contradiction_reaches_the_status_of_the_critical_speeds(monkeypatch):
     assert res.status == "warning" and why in res.message
     s = res.summary()
     assert s["status"] == "warning" and s["nonlinear_checks"] == [why] and why in s["message"]
+
+
+def test_the_second_saddle_node_in_a_thread_gives_the_serial_answer(two_axle):
+    """threads=2 runs the second saddle node beside the other stages on a copy of the model; every
+    number and message is the serial run's (two models, one kernel: no scratch is shared)."""
+    serial = VC.critical_speeds(two_axle, quick=True, threads=1).summary()
+    threaded = VC.critical_speeds(two_axle, quick=True, threads=2).summary()
+    assert serial["concurrent_stages"] == [] and threaded["concurrent_stages"] == ["second saddle node"]
+    assert np.isfinite(threaded["saddle_node_upper_m_s"])
+    timing = ("wall_s", "stage_wall_s", "concurrent_stages")
+    assert {k: v for k, v in serial.items() if k not in timing} == {k: v for k, v in threaded.items() if k not in timing}
+    twin = two_axle.thread_copy()
+    assert twin.assembly is two_axle.assembly
+    assert all(getattr(twin, a) is not getattr(two_axle, a) for a in ("p", "aux", "work", "ref", "track"))

@@ -229,7 +229,9 @@ def critical_speed(vehicle, out: Path, settings, json_out, quick, continuation: 
         if isinstance(s.get(q), dict) and "band" in s[q]:
             typer.echo(f"  {q} with its band: {s[q]['text']}")
     typer.echo(f"  {nl.n_runs} runs, {nl.simulated_s:.0f} s simulated, {res.wall_s:.0f} s")
-    typer.echo("  wall time: " + ", ".join(f"{k} {v:.1f} s" for k, v in s["stage_wall_s"].items()))
+    beside = set(s.get("concurrent_stages", ()))
+    typer.echo("  wall time: " + ", ".join(f"{k} {v:.1f} s" + (" (in a thread beside the others)" if k in beside else "")
+                                         for k, v in s["stage_wall_s"].items()))
     drawn = ", ".join(n for n, part in figures if part is not None and (out / n).is_file())
     typer.echo(f"  wrote {out / 'critical_speed.json'}, branches.nc, {drawn}")
 

@@ -86,7 +86,7 @@ def rk4_n_steps(t0, t_end, dt):
     return n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)   # nogil: studies run vehicles in threads (one model each)
 def rk4_hooked(rhs, hook, check, x0, t0, t_end, dt, save_every, args):
     """Integrate x' = f(t, x) with classical RK4 at a fixed step.
 

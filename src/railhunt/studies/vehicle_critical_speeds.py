@@ -60,6 +60,7 @@ class VehicleCriticalSpeeds:
     wall_s: float = 0.0
     stage_wall_s: dict = field(default_factory=dict)     # stage → wall time [s]
     not_computed: dict = field(default_factory=dict)     # stage → why it did not run
+    concurrent: list = field(default_factory=list)       # stages run in a thread beside the others
 
     def summary(self) -> dict:
         """The numbers, with the key names of the Y25's ``critical_speed.json``
@@ -96,6 +97,7 @@ class VehicleCriticalSpeeds:
             "simulated_s": nl.simulated_s,
             "wall_s": self.wall_s,
             "stage_wall_s": dict(self.stage_wall_s),
+            "concurrent_stages": list(self.concurrent),
         }
         not_run = self.not_computed
         if self.onset is not None:
@@ -125,10 +127,26 @@ class VehicleCriticalSpeeds:
         return ds
 
 
+def _threads(threads) -> int:
+    import os
+
+    return max(1, int(threads if threads is not None else min(2, os.cpu_count() or 1)))
+
+
+def _second_saddle(model, lin, quick, dt, say):
+    """(the second saddle node, its wall time [s]) of :func:`critical_speeds`."""
+    from railhunt.studies.vehicle_saddle import second_saddle_node
+
+    t0 = time.perf_counter()
+    r = second_saddle_node(model, float(lin.critical_speed), escape_duration=60.0 if quick else 120.0,
+                           tol=0.25 if quick else 0.1, dt=dt, progress=say)
+    return r, time.perf_counter() - t0
+
+
 def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool = False, continuation: bool = False,
                     onset: bool = True, second_saddle: bool = True, duration: float = 10.0,
                     dt: float | None = DEFAULT_DT, tol: float | None = None,
-                    progress=None, stage=None) -> VehicleCriticalSpeeds:
+                    progress=None, stage=None, threads: int | None = None) -> VehicleCriticalSpeeds:
     """The linear critical speed (:func:`linear_stability`), the nonlinear one
     (:func:`nonlinear_critical_speed` from 1.05 × the linear one, or the top of ``v_range``, down
     to its bottom; its end bracket bisected to ``tol`` [m/s], default :data:`NONLINEAR_TOL`,
@@ -147,7 +165,10 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
     the nonlinear critical speed differ by more than half its bracket plus :data:`FOLD_TOL`.
     ``dt`` [s] fixes the step of every run (default automatic, :func:`run`); ``progress(label)`` is
     called with what is running; ``stage(name, k, n)`` as each of the n stages asked for begins
-    (k from 0; names from :data:`CRITICAL_SPEED_STAGES`).
+    (k from 0; names from :data:`CRITICAL_SPEED_STAGES`). ``threads`` (default 2 where the machine
+    has two cores): with 2, the second saddle node runs beside the nonlinear critical speed and the
+    onset, on a copy of the model (:meth:`~railhunt.vehicle.model.VehicleModel.thread_copy`; the
+    same runs, so the same answer as with 1); its wall time is its own, and ``concurrent`` names it.
     """
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
@@ -178,6 +199,15 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
         counter["n"] += 1
         say(f"nonlinear critical speed: run {counter['n']}, {v:.2f} m/s, {tr.verdict}")
 
+    # the second saddle node needs only the linear critical speed: with a core to spare it runs in
+    # a thread of its own on a copy of the model (its own scratch; the integrator releases the GIL)
+    saddle = None
+    if second_saddle and np.isfinite(lin.critical_speed) and _threads(threads) > 1:
+        import concurrent.futures
+
+        pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
+        saddle = pool.submit(_second_saddle, model.thread_copy(), lin, quick, dt, say)
+        pool.shutdown(wait=False)
     begin("nonlinear critical speed")
     nl = nonlinear_critical_speed(model, v0, lo, step=5.0, tol=tol, duration=duration, dt=dt,
                                   linear_speed=lin.critical_speed, progress=each)
@@ -235,12 +265,14 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
         begin("second saddle node")
         done("second saddle node")
     else:
-        from railhunt.studies.vehicle_saddle import second_saddle_node
-
         begin("second saddle node")
-        res.upper = second_saddle_node(model, float(lin.critical_speed), escape_duration=60.0 if quick else 120.0,
-                                       tol=0.25 if quick else 0.1, dt=dt, progress=say)
-        done("second saddle node")
+        if saddle is None:
+            res.upper, _ = _second_saddle(model, lin, quick, dt, say)
+            done("second saddle node")
+        else:       # its own time, from when it began beside the other stages
+            res.upper, stages["second saddle node"] = saddle.result()
+            clock["t"] = time.perf_counter()
+            res.concurrent = ["second saddle node"]
         if res.upper.status not in ("ok", "none"):
             notes.append(f"second saddle node: {res.upper.message}")
     bad = nl.status != "ok" or notes

@@ -71,6 +71,18 @@ class VehicleModel:
         self.track = track
         return self
 
+    def thread_copy(self):
+        """The same vehicle with scratch of its own, for a study running in another thread: the
+        kernel writes into ``p`` (the friction mode), ``aux``, ``work`` and ``ref``, so two threads
+        on one model would mix their runs. The assembly's constant tables are shared."""
+        import copy
+
+        twin = copy.copy(self)
+        twin.p = self.p.copy()
+        twin.aux, twin.work, twin.ref = self.aux.copy(), self.work.copy(), self.ref.copy()
+        twin.track = self.track.copy()
+        return twin
+
     def reset_scratch(self) -> None:
         """Zero the kernel's scratch arrays (friction references, work space, auxiliary outputs) in
         place, as a freshly built model has them; the arrays handed to the kernel stay the same."""
