@@ -1,8 +1,11 @@
-"""Real-time factor of the wagon: 20 s at 25 m/s on one core (issue 3).
+"""Real-time factor of the Y25 wagon: 20 s at 25 m/s on one core (issue 3), through the run every
+vehicle gets (:func:`railhunt.studies.simulate.simulate_vehicle`, in chunks, as ``railhunt simulate``).
 
 Run: ``make bench`` (or ``.venv/bin/python benchmarks/run.py``). Each method runs once to compile
-(and fill the numba cache), then is timed over ``--repeat`` runs; the best wall time counts.
-Also prints the cost of one right-hand-side evaluation.
+(and fill the numba cache), then is timed over ``--repeat`` runs; the best wall time counts. The
+automatic step's wall time includes its checks (step doubling over the first 0.5 s, the end check
+over the last 0.5 s and any run made again at half the step); the run cache is off, so that no
+repeat reads a segment an earlier one saved. Also prints the cost of one right-hand-side evaluation.
 """
 import argparse
 import json
@@ -10,7 +13,8 @@ import json
 import numpy as np
 
 import rhs_timing
-from railhunt.studies.simulate import simulate
+from railhunt.solver import run_cache
+from railhunt.studies.simulate import simulate_vehicle
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.wagon import WagonModel
@@ -42,6 +46,7 @@ def main():
     ap.add_argument("--contact", choices=("rigid", "elastic", "both"), default="both")
     a = ap.parse_args()
     forms = ("rigid", "elastic") if a.contact == "both" else (a.contact,)
+    run_cache.set_enabled(False)
     # the elastic wagon is stationary at 25 m/s (its hunting starts at 25.9 m/s): also time it
     # on its flange cycle at 40 m/s, where the amplitudes are a real check of the step
     runs = [(f, a.speed) for f in forms] + ([("elastic", 40.0)] if "elastic" in forms and a.speed != 40.0 else [])
@@ -51,20 +56,20 @@ def main():
         model = WagonModel(formulation=form)
         cases = [("rk4", dict(method="rk4", dt=5e-5)), ("dopri5", dict(method="dopri5", rtol=1e-6)),
                  ("rk4_split", dict(method="rk4_split", dt=5e-4)), ("rk4_split", dict(method="rk4_split", dt=1e-3)),
-                 ("rk4_split", dict(method="rk4_split"))]
+                 ("auto", dict(method="auto"))]
         print(f"--- {form} contact at {speed:g} m/s: right-hand side {1e6 * rhs_cost(model):.2f} µs per evaluation")
         ref = None
         for name, kw in cases:
-            simulate(model=model, speed=a.speed, duration=1.0, **kw)           # compile / load the cache
+            simulate_vehicle(model, a.speed, 1.0, **kw)           # compile / load the cache
             best = None
             for _ in range(a.repeat if name != "rk4" else 1):
-                r = simulate(model=model, speed=a.speed, duration=a.duration, **kw)
+                r = simulate_vehicle(model, a.speed, a.duration, **kw)
                 best = r if best is None or r.wall_s < best.wall_s else best
             amp = amplitudes(best)
             if ref is None:
                 ref = amp            # the fine-step RK4 run is the reference of the others
             dev = 100.0 * np.max(np.abs(amp - ref) / np.maximum(ref, 1e-3))
-            opt = ", ".join(f"{k} {v:g}" for k, v in kw.items() if k != "method") or "dt auto"
+            opt = ", ".join(f"{k} {v:g}" for k, v in kw.items() if k != "method") or f"dt auto {1e3 * best.dt:g} ms"
             rows.append(dict(contact=form, method=name, options=opt, wall_s=best.wall_s,
                              realtime_factor=best.realtime_factor, n_rhs=best.n_rhs, status=best.status,
                              amplitude_mm=amp.tolist(), deviation_from_fine_step_percent=dev))

@@ -149,3 +149,30 @@ def test_a_step_the_end_check_refuses_says_so(wagon, monkeypatch):
     r = simulate_vehicle(wagon, 100.0, 1.0)
     assert r.status == "warning" and r.success and not r.step_shown
     assert "accuracy on the settled motion is not shown" in r.message
+
+
+@pytest.mark.parametrize("vehicle", ["two_axle", "y25"])
+def test_a_run_from_a_given_state_continues_the_run(wagon, vehicle):
+    """``x0``: a run started from the state another run reached at a chunk's end (t = 1 s) repeats
+    that run's rest (same vehicle, speed and step; the kernel's scratch is reset at every chunk, so
+    a chunk depends on its start state only), to rounding: the last step's length is t1 − t in
+    floating point. Its first sample is the given state as the split scheme starts from it (the
+    dry-friction states solved at the start, as at every chunk of the run it continues). A
+    wrong-sized or non-finite start is a one-line input error."""
+    from railhunt.vehicle.wagon import WagonModel
+
+    model, dt = (wagon, 2.5e-4) if vehicle == "two_axle" else (WagonModel(), 5e-4)
+    whole = simulate_vehicle(model, 40.0, 2.0, dt=dt)
+    k = int(np.searchsorted(whole.t, 1.0))
+    rest = simulate_vehicle(model, 40.0, 1.0, dt=dt, x0=whole.states[k])
+    assert whole.status == rest.status == "ok", rest.message
+    assert np.max(np.abs(whole.lateral("wheelset1"))) > 1e-3            # it moves: the start is not rest
+    for b in rest.bodies:
+        np.testing.assert_allclose(rest.lateral(b), whole.lateral(b)[k:], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(rest.states[1:], whole.states[k + 1:], rtol=1e-9, atol=1e-12)
+    with pytest.raises(RailhuntInputError, match="initial state"):
+        simulate_vehicle(model, 40.0, 1.0, x0=whole.states[k][:-1])
+    bad = whole.states[k].copy()
+    bad[0] = np.nan
+    with pytest.raises(RailhuntInputError, match="finite"):
+        simulate_vehicle(model, 40.0, 1.0, x0=bad)

@@ -159,10 +159,11 @@ def test_a_halving_that_does_not_help_stops_the_check():
 def test_cooperrider_and_y25_keep_their_steps():
     """Sizing at the start and at the flanges and the check cost the built-in vehicles no speed:
     on them the flange states are softer than rest (Cooperrider at 115 m/s: |λ| 1637 against 1673
-    1/s; Y25: 1435 against 1506), so their steps are those sized at rest, and the Cooperrider
-    car's pass the check. The Y25's elastic contact has its own cap (SPLIT_DT_MAX_ELASTIC, for its
-    Hunt–Crossley flange cycles); the rigid one keeps the step sized at rest."""
-    from railhunt.studies.simulate import SPLIT_DT_MAX, SPLIT_DT_MAX_ELASTIC, simulate, stable_rk4_step
+    1/s; Y25: 1435 against 1506), so their steps are those sized at rest, and they pass the check.
+    The Y25's elastic contact, whose Hunt–Crossley damping grows with the flange load, reaches by
+    its checks the 0.25 ms that its 40 m/s flange cycle needs: measured (issue 25) 1.46 mm from the
+    5e-5 s trajectory within 2.5 s at 0.5 ms, 0.59 mm at 0.25 ms (RK4 at 2.5e-5 s: 0.49 mm)."""
+    from railhunt.studies.simulate import simulate_vehicle
     from railhunt.vehicle.wagon import WagonModel
 
     car = VehicleModel("cooperrider")
@@ -172,13 +173,11 @@ def test_cooperrider_and_y25_keep_their_steps():
         assert r.dt >= static_rule(car, v) and r.dt >= 1e-3
     wagon = WagonModel(formulation="rigid")
     for v in (25.0, 40.0):
-        rest = stable_rk4_step(wagon, wagon.static_equilibrium(v), v)[0]
-        old = 5e-3 / math.ceil(5e-3 / min(SPLIT_DT_MAX, 0.5 * rest))
-        r = simulate(model=wagon, speed=v, duration=0.01, method="rk4_split")
-        assert r.options["dt_min"] >= old * (1 - 1e-12)
-    elastic = WagonModel()
-    r = simulate(model=elastic, speed=40.0, duration=0.01, method="rk4_split")
-    assert r.options["dt_min"] == pytest.approx(SPLIT_DT_MAX_ELASTIC)
+        r = H.run(wagon, v, 1.0)
+        assert r.step.checked, r.step.note()
+        assert r.dt >= static_rule(wagon, v, H._step_safety(wagon)), r.step.note()
+    r = simulate_vehicle(WagonModel(), 40.0, 3.0)
+    assert r.step_shown and r.dt <= 2.5e-4 * (1 + 1e-12), (r.dt, r.options)
 
 
 # --- the command line ---------------------------------------------------------------------------------

@@ -4,11 +4,12 @@ import math
 import numpy as np
 import pytest
 
-from railhunt.studies.simulate import BODIES, simulate
+from railhunt.studies.simulate import simulate_vehicle
 from railhunt.errors import RailhuntInputError
 from railhunt.solver import integrate
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
+from railhunt.vehicle.layout import BODIES
 from railhunt.vehicle.parameters import load_parameters
 from railhunt.vehicle.wagon import WagonModel
 
@@ -53,7 +54,7 @@ def test_static_wheel_and_axle_box_loads(model):
 def test_centred_wagon_stays_centred(model, speed):
     # issue 3: an unperturbed, centred wagon stays centred (|y| < 1e-6 m after 10 s), also above the
     # critical speed where any asymmetry would grow: the kernel keeps left–right symmetry exact.
-    r = simulate(model=model, speed=speed, duration=10.0, perturb_y=0.0, method="rk4_split", dt=5e-4)
+    r = simulate_vehicle(model, speed, 10.0, perturb_y=0.0, method="rk4_split", dt=5e-4)
     assert r.status == "ok"
     for body in BODIES:
         assert np.max(np.abs(r.lateral(body))) < 1e-6, body
@@ -61,7 +62,7 @@ def test_centred_wagon_stays_centred(model, speed):
 
 def test_centred_wagon_stays_centred_rk4(model):
     # the same with the seed's integrator, RK4 at 5e-5 s, at the highest speed
-    r = simulate(model=model, speed=50.0, duration=10.0, perturb_y=0.0, method="rk4", dt=5e-5)
+    r = simulate_vehicle(model, 50.0, 10.0, perturb_y=0.0, method="rk4", dt=5e-5)
     assert max(np.max(np.abs(r.lateral(b))) for b in BODIES) < 1e-6
 
 
@@ -174,7 +175,7 @@ def test_energy_with_wheelset_yaw(conservative):
 
 @pytest.fixture(scope="module")
 def run30_rk4(model):
-    return simulate(model=model, speed=30.0, duration=5.0, method="rk4", dt=5e-5)
+    return simulate_vehicle(model, 30.0, 5.0, method="rk4", dt=5e-5)
 
 
 #: integrator checks per contact formulation: (formulation, speed [m/s], trajectory bound [m]).
@@ -190,13 +191,13 @@ INTEGRATOR_CASES = [("rigid", 25.0, 1e-4), ("elastic", 40.0, 1e-3)]
 def fine_reference(request):
     form, speed, bound = request.param
     m = WagonModel(formulation=form)
-    return m, speed, bound, simulate(model=m, speed=speed, duration=5.0, method="rk4", dt=5e-5)
+    return m, speed, bound, simulate_vehicle(m, speed, 5.0, method="rk4", dt=5e-5)
 
 
 def test_rk4_and_adaptive_agree(fine_reference):
     # issue 3: RK4 at 5e-5 s and Dormand–Prince at rtol 1e-7 agree within 1 % in amplitude on 5 s
     m, speed, _, ref = fine_reference
-    ad = simulate(model=m, speed=speed, duration=5.0, method="dopri5", rtol=1e-7)
+    ad = simulate_vehicle(m, speed, 5.0, method="dopri5", rtol=1e-7)
     assert ad.status == "ok" and ref.status == "ok"
     a1, a2 = ref.amplitudes(2.0), ad.amplitudes(2.0)
     assert a1["bogie1"] > 0.003                 # it hunts
@@ -209,7 +210,7 @@ def test_split_scheme_matches_fine_reference(fine_reference, dt):
     # the split scheme (RK4 mechanics, friction implicit) at a 10–20× larger step (None: automatic)
     # against the fine-step reference: amplitudes within 1 %, trajectories within the case's bound
     m, speed, bound, ref = fine_reference
-    sp = simulate(model=m, speed=speed, duration=5.0, method="rk4_split", dt=dt)
+    sp = simulate_vehicle(m, speed, 5.0, method="rk4_split", dt=dt)
     a1, a2 = ref.amplitudes(2.0), sp.amplitudes(2.0)
     for b in BODIES:
         assert a2[b] == pytest.approx(a1[b], rel=1e-2), b
@@ -228,7 +229,7 @@ def test_split_scheme_matches_fine_reference(fine_reference, dt):
 def test_perturbed_run_decays_at_10_and_hunts_at_30(model, run30_rk4):
     # seed §4: below the critical speed a perturbation dies out; at 30 m/s the wagon hunts in a
     # limit cycle (seed Fig. 16: bogie frames about 1 cm)
-    slow = simulate(model=model, speed=10.0, duration=10.0, method="rk4_split", dt=5e-4)
+    slow = simulate_vehicle(model, 10.0, 10.0, method="rk4_split", dt=5e-4)
     assert max(abs(slow.lateral(f"wheelset{i}")[-1]) for i in range(1, 5)) < 5e-4
     assert slow.amplitudes(2.0)["wheelset1"] < 0.1 * 0.005
     fast = run30_rk4
@@ -244,7 +245,7 @@ def test_derailment_is_reported_not_nan(model):
     x = model.static_equilibrium(40.0)
     x[L.ws(0, 1)] = 0.0115
     x[L.N_DOF + L.ws(0, 1)] = 1.0
-    r = simulate(model=model, speed=40.0, duration=2.0, x0=x, method="rk4", dt=5e-5)
+    r = simulate_vehicle(model, 40.0, 2.0, x0=x, method="rk4", dt=5e-5)
     assert r.status in ("derailed", "wheel_unloaded")
     assert "wheelset 1" in r.message and "t = " in r.message
     assert np.all(np.isfinite(r.states)) and np.all(np.isfinite(r.aux))
@@ -266,9 +267,9 @@ def test_result_dataset_and_files(model, tmp_path, run30_rk4):
 
 def test_checkpoint_resumes(model, tmp_path):
     ck = tmp_path / "ck.npz"
-    first = simulate(model=model, speed=25.0, duration=2.0, method="rk4_split", dt=5e-4, checkpoint=ck)
+    first = simulate_vehicle(model, 25.0, 2.0, method="rk4_split", dt=5e-4, checkpoint=ck)
     assert ck.is_file()
-    again = simulate(model=model, speed=25.0, duration=2.0, method="rk4_split", dt=5e-4, checkpoint=ck)
+    again = simulate_vehicle(model, 25.0, 2.0, method="rk4_split", dt=5e-4, checkpoint=ck)
     np.testing.assert_array_equal(first.states, again.states)
     assert again.n_steps == first.n_steps
 
@@ -283,7 +284,7 @@ def test_bad_simulation_input(model, kwargs, words):
     if "dt" in kwargs:
         args["method"] = "rk4"
     with pytest.raises(RailhuntInputError, match=words):
-        simulate(**args)
+        simulate_vehicle(**args)
 
 
 def test_parameter_file_errors(tmp_path):
@@ -298,24 +299,3 @@ def test_parameter_file_errors(tmp_path):
         f.write_text(content)
         with pytest.raises(RailhuntInputError, match=words):
             load_parameters(f)
-
-
-def test_a_ramp_ends_once_its_cycle_has_collapsed(model):
-    # at 10–8 m/s the 5 mm perturbation dies out within a few seconds: the stopper of the
-    # critical-speed ramp ends the run at the first 1 s chunk that is still over its collapse
-    # window (and not before `settle`), keeping what it computed; the collapse speed read off the
-    # cut run is the full run's
-    from railhunt.studies.hunting import COLLAPSE_WINDOW, _collapsed_after, ramp_collapse_speed
-
-    profile = [(0.0, 10.0), (1.0, 10.0), (21.0, 8.0)]
-    full = simulate(model=model, speed=profile, duration=21.0, method="rk4_split", dt=5e-4)
-    cut = simulate(model=model, speed=profile, duration=21.0, method="rk4_split", dt=5e-4, chunk=1.0,
-                   stop_when=_collapsed_after(1.0))
-    assert cut.status == "ok" and "ended at t = " in cut.message and "collapsed" in cut.message
-    assert 1.5 <= cut.t[-1] < 21.0
-    n = cut.t.size
-    assert np.array_equal(cut.states, full.states[:n])       # the same run, cut short
-    y = np.column_stack([full.lateral(f"wheelset{i}") for i in range(1, 5)])
-    still = full.t >= cut.t[-1] - COLLAPSE_WINDOW
-    assert np.all(0.5 * np.ptp(y[still & (full.t <= cut.t[-1])], axis=0) < 1e-4)
-    assert ramp_collapse_speed(cut, 1.0) == ramp_collapse_speed(full, 1.0)

@@ -1,9 +1,10 @@
 """railhunt.dynamics — model-independent stability machinery.
 
-Every analysis takes plain callables, so the wagon-specific analyses are thin wrappers:
+Every analysis takes plain callables, so that a study of a vehicle (:mod:`railhunt.studies`, a
+higher layer) is a thin wrapper that supplies them:
 
 ==========================  ==================================================================
-function                    what the wagon wrapper supplies
+function                    what the study supplies
 ==========================  ==================================================================
 ``run_sweep``               ``task(value, **kw) -> xarray.Dataset``: one run at one speed
                             (module-level, picklable, deterministic)
@@ -16,7 +17,7 @@ function                    what the wagon wrapper supplies
 ``lyapunov_rk4``            the compiled ``rhs(t, x, dxdt, args)`` (whole loop compiled, RK4)
 ``poincare_section``        a sampled trajectory (t, x[:, n])
 ``classify_motion``         amplitude, λ_max and section points in one unit
-``bifurcation_diagram``     ``simulate(speed, x0) -> (t, y[, status])`` and labelled starts
+``bifurcation_diagram``     ``run(speed, x0) -> (t, y[, status])`` and labelled starts
 ``track_edge``              ``flow(x0, duration) -> (t, x)`` and ``upper(x0) -> bool``: which
                             attractor a run from x0 ends on
 ==========================  ==================================================================

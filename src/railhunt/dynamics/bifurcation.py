@@ -151,17 +151,17 @@ def attractor_levels(maxima, rel_tol: float = 1e-2):
     return np.array([g.mean() for g in groups])
 
 
-def bifurcation_diagram(simulate: Callable, values: Sequence[float], starts: Mapping[str, object], *,
+def bifurcation_diagram(run: Callable, values: Sequence[float], starts: Mapping[str, object], *,
                         t_min: float, parameter_name: str = "parameter",
                         coordinate_name: str = "y", parameter_units: str = "",
                         coordinate_units: str = "", map_function: Callable | None = None
                         ) -> BifurcationDiagram:
-    """Run ``simulate(value, start)`` for every value and start, and collect the local maxima.
+    """Run ``run(value, start)`` for every value and start, and collect the local maxima.
 
     Parameters
     ----------
-    simulate : callable
-        ``simulate(value, initial_state) -> (t, y)`` or ``(t, y, status)``: one run at a constant
+    run : callable
+        ``run(value, initial_state) -> (t, y)`` or ``(t, y, status)``: one run at a constant
         parameter from the given initial state, returning times [s] and the chosen coordinate.
     values : sequence of float
         Parameter values.
@@ -185,7 +185,7 @@ def bifurcation_diagram(simulate: Callable, values: Sequence[float], starts: Map
 
     def one(item):
         v, lab = item
-        out = simulate(v, starts[lab])
+        out = run(v, starts[lab])
         t, y = out[0], out[1]
         st = out[2] if len(out) > 2 else "ok"
         return local_maxima(t, y, t_min=t_min)[1], st

@@ -190,7 +190,7 @@ def _divides(interval: float, dt: float) -> bool:
 def run_in_chunks(model, speed: float, duration: float, x0, *, method: str = "auto", dt: float | None = None,
                   rtol: float | None = None, atol: float | None = None, output_interval: float = 5e-3,
                   chunk: float = 1.0, progress=None, checkpoint=None, resume: str = "auto",
-                  check_step: bool = True, stop_reasons=None) -> ChunkedRun:
+                  check_step: bool = True, stop_reasons=None, size_at_start: bool = True) -> ChunkedRun:
     """Integrate ``model`` at constant ``speed`` [m/s] from ``x0`` over ``duration`` [s].
 
     Parameters
@@ -214,6 +214,9 @@ def run_in_chunks(model, speed: float, duration: float, x0, *, method: str = "au
     resume : {"auto", "require"}
         "require": a missing or non-matching checkpoint is an input error, raised before anything
         is integrated.
+    size_at_start : bool
+        The automatic step is sized also at ``x0`` (the perturbed start); False for a start on a
+        cycle, which is only checked from.
     """
     from railhunt.studies import vehicle_hunting as H
 
@@ -290,7 +293,7 @@ def run_in_chunks(model, speed: float, duration: float, x0, *, method: str = "au
         if dt is None:
             # the check's candidate: the sized step made a whole fraction of the output interval,
             # so that its halvings stay one and the samples uniform
-            sized = H.auto_step(model, speed, x0)
+            sized = H.auto_step(model, speed, x0 if size_at_start else None)
             candidate = output_interval / math.ceil(output_interval / sized - 1e-9)
             choice, head = H.choose_step(model, speed, x0, duration, output_interval=output_interval,
                                          candidate=candidate)

@@ -21,9 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from railhunt.errors import RailhuntInputError
-from railhunt.studies.simulate import BODIES, HUNTING_THRESHOLD, simulate
+from railhunt.studies.hunting_threshold import HUNTING_THRESHOLD
+from railhunt.studies.simulate import simulate_vehicle
 from railhunt.text import speed_g
 from railhunt.vehicle import kernel as K
+from railhunt.vehicle.layout import BODIES
 from railhunt.vehicle.parameters import WagonParameters, load_parameters
 from railhunt.vehicle.wagon import WagonModel
 
@@ -93,7 +95,8 @@ class FormulationComparison:
         [m/s]
     status, message : str
         "ok" when both runs went through; "stopped" when one stopped (e.g. the rigid formulation
-        unloading a wheel at the flange).
+        unloading a wheel at the flange); "warning" when a run's automatic step's accuracy is not
+        shown (its message says why).
     """
 
     dataset: object
@@ -150,7 +153,7 @@ def hunting_frequency(t, y) -> float:
 
 
 def compare_formulations(speed: float, params: WagonParameters | None = None, *, perturb_y: float = 0.005,
-                         duration: float = 40.0, last: float = 10.0, method: str = "rk4_split", dt=None,
+                         duration: float = 40.0, last: float = 10.0, method: str = "auto", dt=None,
                          starts: dict | None = None, models: dict | None = None) -> FormulationComparison:
     """Run both contact formulations at one constant speed and compare their hunting.
 
@@ -167,7 +170,8 @@ def compare_formulations(speed: float, params: WagonParameters | None = None, *,
     last : float
         Window at the end over which the oscillation and frequency are measured [s].
     method, dt
-        Integrator of :func:`railhunt.studies.simulate.simulate`.
+        Scheme and step of :func:`railhunt.studies.simulate.simulate_vehicle` (default the
+        automatic step, sized and checked by step doubling).
     starts : dict, optional
         formulation → initial state (overrides ``perturb_y`` for that formulation).
     models : dict, optional
@@ -187,16 +191,16 @@ def compare_formulations(speed: float, params: WagonParameters | None = None, *,
     base = params or load_parameters()
     models = dict(models or {})
     starts = dict(starts or {})
-    rows, series, onset = [], [], math.inf
+    rows, series, onset, dts = [], [], math.inf, []
     t_ref = None
     for form in FORMULATIONS:
         model = models.get(form) or WagonModel(base.replace(**{"contact.formulation": form}))
         if model.formulation != form:
             raise RailhuntInputError(f"the model given for {form!r} has the {model.formulation!r} formulation")
         onset = min(onset, flange_contact_onset(model))
-        r = simulate(model=model, speed=speed, duration=duration, perturb_y=perturb_y, method=method, dt=dt,
-                     x0=starts.get(form))
-        ok = r.status == "ok"
+        r = simulate_vehicle(model, speed, duration, perturb_y=perturb_y, method=method, dt=dt, x0=starts.get(form))
+        ok = r.success
+        dts.append(math.nan if r.dt is None else r.dt)
         w = r.window(last)
         if ok:
             ws, bg = _oscillation(r, WHEELSETS, w), _oscillation(r, BOGIES, w)
@@ -224,6 +228,7 @@ def compare_formulations(speed: float, params: WagonParameters | None = None, *,
          "max_abs_wheelset_y": ("formulation", np.array(col[3]), {"units": "m", "long_name": "largest wheelset |y| in the window"}),
          "frequency_hz": ("formulation", np.array(col[4]), {"units": "Hz", "long_name": "hunting frequency of bogie 2 (mean-crossing period)"}),
          "hunts": ("formulation", np.array(col[5], dtype=np.int32), {"units": "1"}),
+         "dt": ("formulation", np.array(dts), {"units": "s", "long_name": "integration step (NaN: adaptive)"}),
          "status": ("formulation", list(col[6])), "message": ("formulation", list(col[7])),
          "lateral": (("formulation", "time", "body"), lat, {"units": "m", "long_name": "lateral displacement"})},
         coords={"formulation": list(FORMULATIONS), "body": list(BODIES),
@@ -233,17 +238,19 @@ def compare_formulations(speed: float, params: WagonParameters | None = None, *,
     res = FormulationComparison(ds, speed)
     parts = []
     for form, ws, bg, ymax, f, hunts, st, msg in rows:
-        if st != "ok":
+        if st not in ("ok", "warning"):
             parts.append(f"{form} stopped: {msg}")
             continue
+        if st == "warning":
+            parts.append(f"{form} {msg}")
         parts.append(f"{form} {'hunts' if hunts else 'stationary'}: wheelsets {1e3 * ws:.3g} mm, bogies {1e3 * bg:.3g} mm"
                      + (f", {f:.3g} Hz" if hunts else "") + f", max |y| {1e3 * ymax:.3g} mm")
-    stopped = any(st != "ok" for *_, st, _ in rows)
+    stopped = any(st not in ("ok", "warning") for *_, st, _ in rows)
     below = not stopped and res.below_flange
     tail = (f"; differences: frequency {100 * res.relative_difference('frequency_hz'):.1f} %, wheelset amplitude "
             f"{100 * res.relative_difference('wheelset_oscillation'):.0f} %, bogie amplitude "
             f"{100 * res.relative_difference('bogie_oscillation'):.0f} %" if below else "")
-    res.status = "stopped" if stopped else "ok"
+    res.status = "stopped" if stopped else "warning" if any(st == "warning" for *_, st, _ in rows) else "ok"
     res.message = (f"{res.status} at {speed_g(speed)}: " + "; ".join(parts)
                    + f" (flange contact from {1e3 * onset:.2f} mm" + (", both below it" if below else "") + ")" + tail)
     return res

@@ -844,14 +844,14 @@ def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, 
 def simulate_vehicle(model, speed: float, duration: float, *, perturb_y: float = 0.005, method: str = "auto",
                      dt: float | None = None, rtol: float | None = None, atol: float | None = None,
                      output_interval: float = OUTPUT_INTERVAL, curve=None, progress=None, checkpoint=None,
-                     resume: str = "auto", chunk: float = 1.0, check_step: bool = True) -> SimulationResult:
+                     resume: str = "auto", chunk: float = 1.0, check_step: bool = True, x0=None) -> SimulationResult:
     """Simulate any assembled vehicle (the Y25's :class:`~railhunt.vehicle.wagon.WagonModel`
     included) at constant speed on its track (straight and ideal by default): the run of
     ``railhunt simulate`` and of every speed of ``railhunt sweep``.
 
     The run starts from the static equilibrium with every wheelset moved laterally by
-    ``perturb_y`` on its rails (:meth:`~railhunt.vehicle.model.VehicleModel.place_wheelsets`) and is
-    integrated in chunks (:func:`railhunt.studies.chunked_run.run_in_chunks`: progress,
+    ``perturb_y`` on its rails (:meth:`~railhunt.vehicle.model.VehicleModel.place_wheelsets`), or
+    from a given state ``x0``, and is integrated in chunks (:func:`railhunt.studies.chunked_run.run_in_chunks`: progress,
     checkpoints, resuming).
 
     Parameters
@@ -883,6 +883,11 @@ def simulate_vehicle(model, speed: float, duration: float, *, perturb_y: float =
         options resumes from it (``resume="require"``: it must).
     check_step : bool
         Refuse a given ``dt`` above RK4's stability limit at the static equilibrium.
+    x0 : array_like, optional
+        Initial state (``model.n_state`` values, e.g. a state on a cycle; ``perturb_y`` is then not
+        used). The automatic step is then sized without it: one instant of a flange impact says
+        little of the step its cycle needs (:func:`railhunt.studies.vehicle_hunting.choose_step`);
+        the step-doubling check runs from it.
     """
     from railhunt.studies import chunked_run as C
     from railhunt.studies import vehicle_hunting as H
@@ -903,10 +908,18 @@ def simulate_vehicle(model, speed: float, duration: float, *, perturb_y: float =
     layout = from_model(model)
     static = model.static_equilibrium(speed=speed)
     static_aux = model.auxiliary(0.0, static, speed)
-    x0 = model.place_wheelsets(static, perturb_y)
+    given = x0 is not None
+    if given:
+        x0 = np.asarray(x0, dtype=float)
+        if x0.shape != (model.n_state,) or not np.all(np.isfinite(x0)):
+            raise RailhuntInputError(f"the initial state must be {model.n_state} finite values ({model.name}), "
+                                     f"got shape {x0.shape}")
+    else:
+        x0 = model.place_wheelsets(static, perturb_y)
     r = C.run_in_chunks(model, speed, duration, x0, method=method, dt=dt, rtol=rtol, atol=atol,
                         output_interval=output_interval, chunk=chunk, progress=progress, checkpoint=checkpoint,
-                        resume=resume, check_step=check_step, stop_reasons=H.stop_reasons(model))
+                        resume=resume, check_step=check_step, stop_reasons=H.stop_reasons(model),
+                        size_at_start=not given)
     t, x = r.t, r.x
     args = model.args([0.0], [speed])
     aux = np.empty((t.size, len(model.assembly.aux_names)))

@@ -12,10 +12,12 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
-#: The runs of :func:`warm_up`: label → keywords of :func:`railhunt.studies.simulate.simulate`.
-#: rk4 is ``railhunt simulate``'s default; rk4_split and dopri5 compile integrators of their own.
-Y25_RUNS = {"Y25 wagon, rk4 (the default)": dict(method="rk4", dt=5e-5),
-            "Y25 wagon, rk4_split": dict(method="rk4_split"),
+#: The runs of :func:`warm_up`: label → keywords of :func:`railhunt.studies.simulate.simulate_vehicle`
+#: on the Y25. The automatic scheme (RK4, dry friction solved at the end of each step) is
+#: ``railhunt simulate``'s default; rk4 on the whole right-hand side and dopri5 compile integrators
+#: of their own.
+Y25_RUNS = {"Y25 wagon, automatic step (the default)": dict(method="auto"),
+            "Y25 wagon, rk4": dict(method="rk4", dt=5e-5),
             "Y25 wagon, dopri5": dict(method="dopri5", rtol=1e-6)}
 #: Simulated time of each run [s]: a few output samples, enough to call every compiled function.
 DURATION = 0.02
@@ -52,17 +54,23 @@ def warm_up(progress=None) -> WarmUpResult:
         One step per run; a run that fails is recorded with its error and the others still run.
     """
     from railhunt.studies import vehicle_hunting as H
-    from railhunt.studies.simulate import simulate
+    from railhunt.studies.simulate import simulate_vehicle
     from railhunt.vehicle.description import load_description
     from railhunt.vehicle.model import VehicleModel
+    from railhunt.vehicle.wagon import WagonModel
+
+    wagon = []                          # built by the first run (rolling the contact table is timed there)
 
     def described():
         r = H.run(VehicleModel(load_description("wickens_wheelset")), 30.0, DURATION)
         return r.status, r.message
 
     def y25(kwargs):
-        r = simulate(duration=DURATION, **kwargs)
-        return r.status, r.message
+        if not wagon:
+            wagon.append(WagonModel())
+        r = simulate_vehicle(wagon[0], 25.0, DURATION, **kwargs)
+        # a "warning" (the step's accuracy not shown over a few samples) still filled the caches
+        return ("ok" if r.success else r.status), r.message
 
     runs = [(label, (lambda kw=kw: y25(kw))) for label, kw in Y25_RUNS.items()]
     runs.append(("described vehicle (wickens_wheelset)", described))
