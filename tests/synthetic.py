@@ -2,8 +2,9 @@
 import numpy as np
 import xarray as xr
 
-from railhunt.studies.simulate import BODIES, SimulationResult
+from railhunt.studies.simulate import SimulationResult
 from railhunt.vehicle import layout as L
+from railhunt.vehicle.layout import BODIES
 from railhunt.vehicle.parameters import load_parameters
 from reference.y25_handwritten import carbody_map
 
@@ -40,15 +41,19 @@ def run(t, lateral=None, speed=25.0, lateral_force=None, vertical_force=25e3, st
 
 
 def limit_cycles(speeds, oscillation, offset, frequency_hz, status=None, safety=None):
-    """A LimitCycleResult from per-body oscillation and offset arrays (body → values per speed) [m]."""
-    from railhunt.studies.hunting import LimitCycleResult
+    """A LimitCycleResult of the Y25 (:mod:`railhunt.studies.speed_sweep`, the sweep of every vehicle)
+    from per-body oscillation and offset arrays (body → values per speed) [m]."""
+    from railhunt.studies.speed_sweep import LimitCycleResult
 
     n = len(speeds)
     osc = np.column_stack([np.asarray(oscillation[b], dtype=float) for b in BODIES])
     off = np.column_stack([np.asarray(offset[b], dtype=float) for b in BODIES])
     data = {"amplitude": (("speed", "body"), np.abs(off) + osc), "oscillation": (("speed", "body"), osc),
             "offset": (("speed", "body"), off), "frequency_hz": ("speed", np.asarray(frequency_hz, dtype=float)),
-            "status": ("speed", status or ["ok"] * n)}
+            "status": ("speed", status or ["ok"] * n), "message": ("speed", ["synthetic"] * n),
+            "dt_shown": ("speed", np.ones(n, dtype=np.int32)), "dt_note": ("speed", ["given"] * n)}
     for name, values in (safety or {}).items():
         data[name] = ("speed", np.asarray(values, dtype=float))
-    return LimitCycleResult(xr.Dataset(data, coords={"speed": np.asarray(speeds, dtype=float), "body": list(BODIES)}))
+    roles = ["wheelset" if b.startswith("wheelset") else "frame" if b.startswith("bogie") else "carbody" for b in BODIES]
+    coords = {"speed": np.asarray(speeds, dtype=float), "body": list(BODIES), "role": ("body", roles)}
+    return LimitCycleResult(xr.Dataset(data, coords=coords), vehicle="y25_empty")
