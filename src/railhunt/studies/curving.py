@@ -31,7 +31,7 @@ __all__ = ["CurvingResult", "steady_curving", "contact_angle"]
 FLANGE_FRACTION = 0.5
 SIDES = ("left", "right")
 #: RK4 step of the settling run [s]: within the explicit limit of the stiffest contact of the built-in
-#: vehicles (the elastic contact's 0.25 ms of railhunt.studies.simulate.SPLIT_DT_MAX_ELASTIC); only its end
+#: vehicles (the 0.25 ms the Y25's elastic contact needs on its flange cycle, tests/test_step.py); only its end
 #: state is used, as the start of a Newton solve that must converge.
 SETTLE_DT = 1e-4
 

@@ -1,19 +1,17 @@
-"""One time-domain run of the wagon: :func:`simulate` and its :class:`SimulationResult`;
-:func:`simulate_vehicle` gives any described vehicle's run the same result (its outputs read
-through :mod:`railhunt.studies.outputs`).
+"""One time-domain run of any assembled vehicle (the Y25 among them): :func:`simulate_vehicle`
+and its :class:`SimulationResult`, whose outputs are read through :mod:`railhunt.studies.outputs`.
 
-The run settles the wagon in its static equilibrium at the start speed, perturbs it (a lateral
-displacement of every wheelset), and integrates with a compiled integrator in chunks of
-simulated time, so that a progress callback can be called and a checkpoint written between
-chunks (a long run resumes from its checkpoint). A run that leaves the physical range
-(derailment, an unloaded wheel, a non-finite state) stops and says when and where; its data up
-to that moment are kept, and never contain NaN.
+The run settles the vehicle in its static equilibrium at its speed, perturbs it (a lateral
+displacement of every wheelset on its rails) or starts from a given state, and integrates in
+chunks of simulated time (:mod:`railhunt.studies.chunked_run`), so that a progress callback can be
+called and a checkpoint written between chunks (a long run resumes from its checkpoint). A run
+that leaves the physical range (derailment, an unloaded wheel, a non-finite state) stops and says
+when and where; its data up to that moment are kept, and never contain NaN.
 """
 from __future__ import annotations
 
 import json
 import math
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,31 +19,16 @@ import numpy as np
 
 from railhunt.errors import RailhuntInputError, positive_values  # noqa: F401 (the studies import it from here)
 from railhunt import __version__
-from railhunt.fileio import atomic_path, jsonable, write_csv_atomic, write_netcdf_atomic, write_text_atomic  # noqa: F401
+from railhunt.fileio import jsonable, write_csv_atomic, write_netcdf_atomic, write_text_atomic
 from railhunt.text import kmh
-from railhunt.solver import integrate
 from railhunt.studies.outputs import OutputLayout, from_model, y25_layout
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.layout import BODIES, body_of_state  # noqa: F401 (the studies' names for them)
-from railhunt.vehicle.parameters import WagonParameters, load_parameters, to_dict
-from railhunt.vehicle.wagon import WagonModel
+from railhunt.vehicle.parameters import WagonParameters, to_dict
 
 PRIMARY_LABELS = tuple(f"wheelset{i + 1}_{s}_{d}" for i in range(4) for s in L.SIDES for d in L.DIRECTIONS)
 
-#: Integration methods of :func:`simulate`: name → (solver method, needs dt, needs rtol).
-#: "rk4_split": RK4 for the mechanics, dry-friction states solved implicitly in the displacement
-#: at the end of every step (docs/equations.md §N2) — stable at steps 5–10× larger.
-SIM_METHODS = {"rk4": ("rk4", True, False), "rk4_split": ("rk4", True, False),
-               "dopri5": ("dopri5", False, True)}
-#: Largest automatic step of "rk4_split" [s] (checked against RK4 at 5e-5 s in the tests).
-SPLIT_DT_MAX = 1e-3
-#: ... with the elastic contact, whose Hunt–Crossley damping grows with the flange load [s]. Measured
-#: on the Y25 (issue 25): on the 40 m/s flange cycle the split scheme parts from the fine trajectory
-#: by 1.46 mm within 2.5 s at 0.5 ms and at the step sized from the Jacobian (0.83 ms), against
-#: 0.59 mm at 0.25 ms (RK4 at 2.5e-5 s: 0.49 mm); the quick ramp down from 30 m/s at 0.05 m/s²
-#: derails wheelset 2 at t = 131 s at 0.83 ms and reaches the collapse at 17.19 ± 0.15 m/s at 0.25 ms.
-SPLIT_DT_MAX_ELASTIC = 2.5e-4
 #: Oscillation amplitude [m] (half the peak-to-peak lateral motion of a wheelset) above which a run
 #: oscillates (hunts): the one threshold of every vehicle (railhunt.studies.hunting_threshold).
 from railhunt.studies.hunting_threshold import HUNTING_THRESHOLD  # noqa: E402
@@ -65,44 +48,10 @@ def _finite_positive(name, value, unit):
     return v
 
 
-def speed_profile(speed, duration):
-    """Knots (t [s], V [m/s]) of the speed: a constant, or a sequence of (t, V) pairs."""
-    if np.ndim(speed) == 0:
-        v = _finite_positive("speed", speed, "m/s")
-        return np.array([0.0]), np.array([v])
-    knots = np.asarray(speed, dtype=float)
-    if knots.ndim != 2 or knots.shape[1] != 2 or knots.shape[0] < 1:
-        raise RailhuntInputError("speed profile must be pairs (t [s], V [m/s])")
-    if not np.all(np.isfinite(knots)):
-        raise RailhuntInputError("speed profile contains non-finite values")
-    if np.any(knots[:, 1] <= 0):
-        raise RailhuntInputError(f"speed must be > 0 [m/s]; the profile reaches {knots[:, 1].min():g}")
-    if np.any(np.diff(knots[:, 0]) <= 0):
-        raise RailhuntInputError("speed profile times must increase")
-    return knots[:, 0].copy(), knots[:, 1].copy()
-
-
-def stable_rk4_step(model: WagonModel, x_eq, speed: float) -> tuple[float, float]:
-    """Largest stable RK4 step at the equilibrium [s], and the spectral radius |λ|max [1/s].
-
-    The Jacobian of the full right-hand side (finite differences) at the settled state; RK4 is
-    stable for |λ|·dt inside its stability region, whose real-axis reach is 2.785
-    (:func:`railhunt.solver.rk4_stable_step`). Doubt: the dry-friction transition of a slipping
-    Kolsch element adds stiffness that grows with the sliding velocity and is absent at rest;
-    the guard catches steps that are too large for the linear dynamics, not every one that is
-    too large for a violent limit cycle (the run then stops as non-finite, with time and state).
-    """
-    from railhunt.solver import rk4_stable_step
-    from railhunt.studies.step import spectral_radius
-
-    rho = spectral_radius(model, x_eq, speed, friction=True)
-    return rk4_stable_step(rho), rho
-
-
 @dataclass
 class SimulationResult:
-    """Outcome of a time-domain run of any vehicle (:func:`simulate` for the Y25,
-    :func:`simulate_vehicle` for any :class:`~railhunt.vehicle.model.VehicleModel`).
+    """Outcome of a time-domain run of any :class:`~railhunt.vehicle.model.VehicleModel`
+    (:func:`simulate_vehicle`).
 
     Attributes
     ----------
@@ -400,8 +349,8 @@ class SimulationResult:
 
     @property
     def dt(self):
-        """The integration step [s]: the fixed one, the largest of an automatic one; None for dopri5."""
-        d = self.options.get("dt_max", self.options.get("dt"))
+        """The integration step [s] (given or automatic); None for dopri5."""
+        d = self.options.get("dt")
         return float(d) if isinstance(d, (int, float)) else None
 
     def summary(self) -> dict:
@@ -602,245 +551,6 @@ def _stop_message(code: int, t_stop: float, x, layout: OutputLayout) -> tuple[st
                         f"{names[k][0]} = {x[k]:.4g} {names[k][1]}"), stop
 
 
-def _read_checkpoint(path: Path, signature: str):
-    """(t, x, n_steps, n_rhs) of a checkpoint written with ``signature``, or (None, why not)."""
-    if not path.is_file():
-        return None, f"no checkpoint {path}"
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            if str(z["signature"]) != signature:
-                return None, f"checkpoint {path} was written by a run with other parameters or options"
-            return (z["t"], z["x"], int(z["n_steps"]), int(z["n_rhs"])), ""
-    except (OSError, KeyError, ValueError) as exc:
-        return None, f"checkpoint {path} is unreadable ({type(exc).__name__})"
-
-
-def simulate(params: WagonParameters | str | Path | None = None, *, speed=25.0, duration: float = 20.0,
-             perturb_y: float = 0.005, kclear: float | None = None, method: str = "rk4",
-             dt: float | None = None, rtol: float | None = None, atol: float = 1e-9,
-             output_interval: float = OUTPUT_INTERVAL, model: WagonModel | None = None, x0=None,
-             chunk: float = 1.0, progress=None, checkpoint: str | Path | None = None,
-             resume: str = "auto", check_step: bool = True, stop_when=None, curve=None) -> SimulationResult:
-    """Simulate the wagon on straight, ideal track (or in a curve without end: ``curve`` = (radius [m],
-    cant [rad]), docs/curves.md).
-
-    Parameters
-    ----------
-    params : WagonParameters or path, optional
-        Parameters (default: the embedded empty Y25 wagon).
-    speed : float or sequence of (t, V)
-        Constant speed [m/s] or a piecewise-linear profile of knots (t [s], V [m/s]).
-    duration : float
-        Simulated time [s].
-    perturb_y : float
-        Initial lateral displacement of every wheelset from the settled state [m].
-    kclear : float, optional
-        Impact stiffness of the clearance stops [N/m] (overrides the parameter file).
-    method : {"rk4", "rk4_split", "dopri5"}
-        Fixed-step RK4 (``dt``); RK4 for the mechanics with the dry-friction states solved
-        implicitly at the end of every step (``dt``, larger steps); or adaptive Dormand–Prince
-        5(4) (``rtol``, ``atol``).
-    dt : float or None
-        RK4 step [s] (default: the seed's 5e-5). With "rk4_split", None picks half the explicit stability limit
-        of the mechanics at the lowest speed, at rest, at the perturbed start and with the wheelsets
-        against either flange (:mod:`railhunt.studies.step`), at most :data:`SPLIT_DT_MAX`
-        (:data:`SPLIT_DT_MAX_ELASTIC` with the elastic contact).
-    rtol, atol : float
-        Tolerances of "dopri5" [-], [state units].
-    output_interval : float
-        Spacing of the saved samples [s] (default 5e-3: 200 Hz); a whole multiple of a fixed ``dt``.
-    model : WagonModel, optional
-        A prepared model (saves rebuilding the contact table in sweeps).
-    x0 : array_like, optional
-        Initial state (skips settling and perturbation).
-    chunk : float
-        Simulated time per compiled call [s] (progress and checkpoints happen between chunks).
-    progress : callable, optional
-        ``progress(t_done, duration)`` after each chunk.
-    checkpoint : path, optional
-        File to save the run's progress to after each chunk; a run started with the same
-        arguments and an existing checkpoint resumes from it.
-    resume : {"auto", "require"}
-        "auto": resume from ``checkpoint`` when it matches these arguments, else start at
-        t = 0; "require": a missing or non-matching checkpoint is an input error (raised before
-        anything is integrated).
-    check_step : bool
-        Refuse an RK4 step larger than the stability limit at the settled state.
-    stop_when : callable, optional
-        ``stop_when(t, states)`` after each chunk, with that chunk's samples; a string it returns
-        ends the run there (status "ok", the string in the message), e.g. once a ramp's cycle has
-        collapsed.
-
-    Returns
-    -------
-    SimulationResult
-    """
-    duration = _finite_positive("duration", duration, "s")
-    output_interval = _finite_positive("output interval", output_interval, "s")
-    if not math.isfinite(float(perturb_y)):
-        raise RailhuntInputError(f"perturbation must be finite [m], got {perturb_y!r}")
-    if resume not in ("auto", "require"):
-        raise RailhuntInputError(f"resume must be 'auto' or 'require', not {resume!r}")
-    if resume == "require" and not checkpoint:
-        raise RailhuntInputError("resume='require' needs a checkpoint file")
-    if method not in SIM_METHODS:
-        raise RailhuntInputError(f"unknown method {method!r}; choose one of {', '.join(SIM_METHODS)}")
-    solver_method, needs_dt, needs_rtol = SIM_METHODS[method]
-    if method == "rk4" and dt is None:
-        dt = 5e-5                       # the seed's step
-    if needs_dt and not (method == "rk4_split" and dt is None):
-        dt = _finite_positive("time step dt", dt, "s")
-        if dt > output_interval * (1 + 1e-9):
-            raise RailhuntInputError(f"time step dt = {dt:g} s exceeds the output interval {output_interval:g} s")
-    if needs_rtol:
-        rtol = _finite_positive("rtol", 1e-6 if rtol is None else rtol, "-")
-        atol = _finite_positive("atol", atol, "state units")
-    sp_t, sp_v = speed_profile(speed, duration)
-    if model is None:
-        if params is None or isinstance(params, (str, Path)):
-            params = load_parameters(params)
-        if kclear is not None:
-            params = params.replace(**{"primary.impact_stiffness": _finite_positive("kclear", kclear, "N/m")})
-        model = WagonModel(params)
-    elif kclear is not None:
-        raise RailhuntInputError("give kclear through the model's parameters when passing a model")
-    if curve is not None:
-        model.set_track(curve_radius=curve[0], cant=curve[1])
-    params = model.params
-    layout = from_model(model)
-    args = model.args(sp_t, sp_v)
-
-    static = model.static_equilibrium(float(sp_v[0]))
-    static_aux = model.auxiliary(0.0, static, float(sp_v[0]))
-    auto_dt = None
-    if method == "rk4_split" and dt is None:
-        # automatic step, per chunk: half the explicit limit of the mechanics at the chunk's
-        # lowest speed (interpolated between the profile's speeds), at most SPLIT_DT_MAX, and a
-        # whole fraction of the output interval so that the samples stay uniform. The limit is
-        # that of the stiffest of the settled state, the perturbed start and the wheelsets
-        # against either flange (railhunt.studies.step), friction elements sticking as at rest.
-        # A given start (a state on a cycle) is left out: one instant of a flange impact says
-        # little of the step its cycle needs (measured on the wagon at 40 m/s: the docstring of
-        # railhunt.studies.vehicle_hunting.choose_step)
-        from railhunt.studies import step as S
-
-        knots = np.unique(sp_v)
-        states = S.sizing_states(model, static, model.place_wheelsets(static, perturb_y) if x0 is None else None)
-        limits = np.array([S.stable_limit(model, float(v), states, friction=True)[0] for v in knots])
-
-        def auto_dt(v_low):
-            lim = float(np.interp(v_low, knots, limits))
-            cap = SPLIT_DT_MAX_ELASTIC if model.formulation == "elastic" else SPLIT_DT_MAX
-            return output_interval / math.ceil(output_interval / min(cap, 0.5 * lim))
-
-        dt = auto_dt(float(np.min(sp_v)))
-    elif method in ("rk4", "rk4_split") and check_step:
-        dt_max, rho = stable_rk4_step(model, static, float(np.min(sp_v)))
-        if dt > dt_max:
-            raise RailhuntInputError(
-                f"time step dt = {dt:g} s is too large to be stable: the stiffest mode at "
-                f"{np.max(sp_v):g} m/s has |λ| = {rho:.4g} 1/s, RK4 needs dt <= {dt_max:.3g} s")
-    if needs_dt and auto_dt is None:
-        ratio = output_interval / dt
-        if abs(ratio - round(ratio)) > 1e-6 * ratio:
-            raise RailhuntInputError(f"the output interval {output_interval:g} s (output rate {1 / output_interval:g} Hz) "
-                                     f"is not a whole number of time steps dt = {dt:g} s")
-    if x0 is None:
-        x0 = model.place_wheelsets(static, perturb_y)
-    else:
-        x0 = np.asarray(x0, dtype=float)
-        if x0.shape != (model.n_state,) or not np.all(np.isfinite(x0)):
-            raise RailhuntInputError(f"initial state must be {model.n_state} finite values")
-
-    options = {"rtol": rtol, "atol": atol} if method == "dopri5" else {"dt": "auto" if auto_dt else dt}
-    dts_used = []
-    signature = json.dumps({"params": to_dict(params), "speed": [sp_t.tolist(), sp_v.tolist()],
-                            "duration": duration, "x0": x0.tolist(), "method": method, "options": options,
-                            "output_interval": output_interval}, sort_keys=True)
-    t_parts, x_parts = [], []
-    t_now, x_now = 0.0, x0
-    n_steps = n_rhs = 0
-    ckpt = Path(checkpoint) if checkpoint else None
-    if ckpt is not None:
-        saved, why = _read_checkpoint(ckpt, signature)
-        if saved is not None:
-            t_saved, x_saved, n_steps, n_rhs = saved
-            t_parts, x_parts = [t_saved], [x_saved]
-            t_now, x_now = float(t_saved[-1]), x_saved[-1].copy()
-        elif resume == "require":
-            raise RailhuntInputError(f"cannot resume: {why}")
-    resumed_from = t_now
-    status, message, stop = "ok", "", None
-    ended = None
-    stop_reasons = {}
-    n_out_per_chunk = max(1, int(round(chunk / output_interval)))
-    wall0 = time.perf_counter()
-    while t_now < duration - 1e-12 and status == "ok":
-        t_end = min(duration, t_now + n_out_per_chunk * output_interval)
-        if method in ("rk4", "rk4_split"):
-            if auto_dt is not None:
-                v_chunk = np.interp([t_now, t_end], sp_t, sp_v)
-                inside = sp_v[(sp_t > t_now) & (sp_t < t_end)]
-                dt = auto_dt(float(min(v_chunk.min(), inside.min() if inside.size else np.inf)))
-                dts_used.append(dt)
-            save_every = max(1, int(round(output_interval / dt)))
-            extra = {}
-            if method == "rk4_split":
-                K.vehicle_friction_start(t_now, x_now, args)
-                extra["hook"] = K.vehicle_friction_hook
-            else:
-                model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-            r = integrate(K.vehicle_rhs, x_now, (t_now, t_end), method=solver_method, dt=dt, save_every=save_every,
-                          check=K.vehicle_check, args=args, stop_reasons=stop_reasons, **extra)
-        else:
-            n_out = int(round((t_end - t_now) / output_interval))
-            t_eval = t_now + output_interval * np.arange(n_out + 1)
-            t_eval[-1] = t_end
-            model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-            r = integrate(K.vehicle_rhs, x_now, (t_now, t_end), method=solver_method, rtol=rtol, atol=atol,
-                          t_eval=t_eval, check=K.vehicle_check, args=args, stop_reasons=stop_reasons)
-        n_steps += r.n_steps
-        n_rhs += r.n_rhs
-        first = 1 if t_parts else 0           # the chunk's first sample repeats the last one
-        t_parts.append(r.t[first:])
-        x_parts.append(r.x[first:])
-        if r.status != "ok":
-            last = r.x[-1] if r.x.shape[0] else x_now
-            if r.status_code > 0:
-                status, message, stop = _stop_message(r.status_code, r.t_stop, last, layout)
-            elif r.status == "nonfinite":
-                status, message, stop = _stop_message(-1, r.t_stop, last, layout)
-            else:
-                status, message = "diverged", f"diverged: {r.message}"
-            break
-        t_now, x_now = float(r.t[-1]), r.x[-1].copy()
-        ended = stop_when(r.t, r.x) if stop_when is not None else None
-        if ckpt is not None:
-            _save_checkpoint(ckpt, signature, np.concatenate(t_parts), np.concatenate(x_parts), n_steps, n_rhs)
-        if progress is not None:
-            progress(t_now, duration)
-        if ended:
-            break
-    wall = time.perf_counter() - wall0
-    t_all = np.concatenate(t_parts) if t_parts else np.array([0.0])
-    x_all = np.concatenate(x_parts) if x_parts else x0[None, :]
-    aux = np.empty((t_all.size, L.N_AUX))
-    model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
-    K.auxiliary_history(t_all, np.ascontiguousarray(x_all), args, aux)
-    if dts_used:
-        options = {"dt": "auto", "dt_min": min(dts_used), "dt_max": max(dts_used)}
-    if status == "ok":
-        message = f"ok: {duration:g} s simulated at {sp_v[0]:g} m/s" + (
-            f" to {sp_v[-1]:g} m/s" if sp_v.size > 1 else "")
-        if ended:
-            message = f"ok: ended at t = {t_now:g} s ({float(np.interp(t_now, sp_t, sp_v)):g} m/s): {ended}"
-    return SimulationResult(t=t_all, states=x_all, aux=aux, status=status, message=message, speed_t=sp_t,
-                            speed_v=sp_v, static_state=static, static_aux=static_aux, params=params,
-                            method=method, options=options, wall_s=wall, n_steps=n_steps, n_rhs=n_rhs,
-                            tmat=model.tmat, stop=stop, resumed_from=resumed_from,
-                            flange_angle=layout.flange_angle, layout=layout)
-
-
 def simulate_vehicle(model, speed: float, duration: float, *, perturb_y: float = 0.005, method: str = "auto",
                      dt: float | None = None, rtol: float | None = None, atol: float | None = None,
                      output_interval: float = OUTPUT_INTERVAL, curve=None, progress=None, checkpoint=None,
@@ -949,9 +659,3 @@ def simulate_vehicle(model, speed: float, duration: float, *, perturb_y: float =
     res.step = r.step
     res.step_shown = r.step is not None and r.step.shown and shown_at_end is not False
     return res
-
-
-def _save_checkpoint(path: Path, signature: str, t, x, n_steps, n_rhs) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path, ".tmp.npz") as tmp:
-        np.savez(tmp, signature=np.array(signature), t=t, x=x, n_steps=n_steps, n_rhs=n_rhs)
