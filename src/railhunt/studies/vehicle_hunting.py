@@ -1085,7 +1085,7 @@ def bracket_steps_not_shown(runs, bracket) -> list[str]:
             and r.step is not None and r.step.rule == "automatic" and not r.step.checked]
     if not ends:
         return []
-    return [f"the automatic step's accuracy is not shown at the bracket's end(s) "
+    return ["the automatic step's accuracy is not shown at the bracket's end(s) "
             + ", ".join(f"{v:.2f}" for v in sorted({r.speed for r in ends})) + " m/s (give --dt, or check with a "
             "smaller one)"]
 
