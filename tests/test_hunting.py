@@ -1,23 +1,27 @@
-"""Hunting analyses of the wagon (issue 4): sweeps on Dask, critical speeds, report."""
+"""Hunting analyses of the Y25 on the chain of every vehicle (issue 4): sweeps on Dask, critical
+speeds, report."""
 import json
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 import xarray as xr
 
-from railhunt.studies.hunting import (HUNTING_THRESHOLD, LimitCycleResult, limit_cycles, linear_stability)
-from railhunt.studies.simulate import BODIES
+from railhunt.studies.hunting_threshold import HUNTING_THRESHOLD
+from railhunt.studies.speed_sweep import LimitCycleResult, limit_cycles
+from railhunt.vehicle.layout import BODIES
+
+ROLES = ["wheelset"] * 4 + ["frame"] * 2 + ["carbody"]      # of the Y25's BODIES
 
 
 def _synthetic(speeds, osc_by_body, status=None):
+    """A sweep of the Y25's bodies with the given oscillations [m] (body → one value per speed)."""
     n = len(speeds)
     osc = np.array([[osc_by_body[b][k] for b in BODIES] for k in range(n)])
     ds = xr.Dataset({"amplitude": (("speed", "body"), osc), "oscillation": (("speed", "body"), osc),
                      "frequency_hz": ("speed", np.full(n, 3.0)),
-                     "status": ("speed", status or ["ok"] * n)},
-                    coords={"speed": speeds, "body": list(BODIES)})
+                     "status": ("speed", status or ["ok"] * n), "message": ("speed", [""] * n)},
+                    coords={"speed": speeds, "body": list(BODIES), "role": ("body", ROLES)})
     return LimitCycleResult(ds)
 
 
@@ -36,13 +40,13 @@ def test_hunting_kind_and_onset_from_amplitudes():
 
 
 def test_one_hunting_threshold_for_every_vehicle():
-    """The Y25's studies and those of any vehicle judge hunting by the same amplitude: an
-    oscillation of 0.05 mm is rest for both, and 0.19 mm (the Y25's small cycle at 42 m/s) hunts."""
-    from railhunt.studies import hunting_threshold, simulate, vehicle_hunting
+    """Every study judges hunting by the same amplitude: an oscillation of 0.05 mm is rest on the
+    Y25's sweep and on a described vehicle, and 0.19 mm (the Y25's small cycle at 42 m/s) hunts."""
+    from railhunt.studies import perturbed_sweep, speed_sweep, vehicle_hunting
     from railhunt.vehicle.model import VehicleModel
 
-    assert HUNTING_THRESHOLD == simulate.HUNTING_THRESHOLD == vehicle_hunting.HUNTING_THRESHOLD \
-        == hunting_threshold.HUNTING_THRESHOLD == 1e-4
+    assert HUNTING_THRESHOLD == speed_sweep.HUNTING_THRESHOLD == perturbed_sweep.HUNTING_THRESHOLD \
+        == vehicle_hunting.HUNTING_THRESHOLD == 1e-4
     mid = 5e-5
     y25 = _synthetic([20.0, 30.0], {b: [mid, 8e-3] for b in BODIES})
     assert y25.onset_speed() == 30.0 and y25.hunting_kind()[0] == "stationary"
@@ -55,8 +59,12 @@ def test_one_hunting_threshold_for_every_vehicle():
 
 def test_linear_stability_of_the_wagon():
     # the centred wagon, friction sticking: stable at low speed, a hunting mode of a few Hz loses
-    # stability at a finite speed (measured 50.2 m/s, 3.4 Hz; the seed computed no eigenvalues)
-    r = linear_stability(v_lo=5.0, v_hi=60.0, n_grid=12)
+    # stability at a finite speed (docs/one-chain.md: 39.69 m/s; the seed computed no eigenvalues),
+    # from the eigenvalues of the WagonModel's own right-hand side
+    from railhunt.studies.vehicle_hunting import linear_stability
+    from railhunt.vehicle.wagon import WagonModel
+
+    r = linear_stability(WagonModel(), 5.0, 60.0, n_grid=12)
     assert r.status == "ok"
     assert 5.0 < r.critical_speed < 60.0
     assert 1.0 < r.frequency_hz < 10.0
@@ -65,12 +73,15 @@ def test_linear_stability_of_the_wagon():
 
 def test_wagon_sweep_dask_equals_serial_and_resumes(tmp_path):
     # issue 4: a sweep on a local Dask cluster equals the serial sweep; resuming recomputes nothing
+    from railhunt.vehicle.wagon import WagonModel
+
+    model = WagonModel()
     speeds = [10.0, 30.0]
-    serial = limit_cycles(speeds, duration=10.0, scheduler="serial", out_dir=tmp_path / "serial")
-    dask = limit_cycles(speeds, duration=10.0, n_workers=2, out_dir=tmp_path / "dask")
+    serial = limit_cycles(model, speeds, duration=10.0, scheduler="serial", out_dir=tmp_path / "serial")
+    dask = limit_cycles(model, speeds, duration=10.0, n_workers=2, out_dir=tmp_path / "dask")
     xr.testing.assert_identical(serial.dataset, dask.dataset)
     assert sorted(dask.recomputed) == speeds
-    again = limit_cycles(speeds, duration=10.0, scheduler="serial", out_dir=tmp_path / "dask")
+    again = limit_cycles(model, speeds, duration=10.0, scheduler="serial", out_dir=tmp_path / "dask")
     assert again.recomputed == []
     xr.testing.assert_identical(again.dataset, dask.dataset)
     # 10 m/s decays, 30 m/s hunts (seed §4)
@@ -131,18 +142,25 @@ def test_quick_report(tmp_path):
     assert len(image_sources(page)) >= 12 and missing_images(page) == []
 
 
-def test_a_ramp_on_which_one_bogie_rests_is_told_apart():
-    """The check behind the ramp's warning: on a synthetic ramp where bogie 2's wheelsets hunt at 6 mm
-    and bogie 1's at 0.6 mm (the Y25's one-bogie flange cycle), bogie 1 is named; with both hunting,
-    none; at rest, none."""
-    import synthetic
-    from railhunt.studies.hunting import bogies_at_rest
+def test_a_cycle_on_which_one_bogie_rests_is_told_apart():
+    """Which bodies hunt on a cycle (a branch's ``bodies``): on the Y25 with bogie 2's wheelsets at
+    6 mm and bogie 1's at 0.6 mm (its one-bogie flange cycle), bogie 1's leading wheelset and frame
+    are above the threshold but do not hunt; with both bogies at 6 mm, every body; at rest, none.
+    The two-axle wagon has one group (both wheelsets on the carbody): no bogie is quiet, and its
+    wheelset at 0.6 mm beside the carbody at 6 mm still hunts."""
+    from railhunt.studies.vehicle_hunting import hunting_bodies, leading_bodies, quiet_bogies
+    from railhunt.vehicle.model import VehicleModel
+    from railhunt.vehicle.wagon import WagonModel
 
-    t = np.arange(0.0, 20.0, 0.01)
-    big, small = 6e-3 * np.sin(2 * np.pi * 3.2 * t), 6e-4 * np.sin(2 * np.pi * 3.2 * t)
-    rear = synthetic.run(t, lateral={"wheelset1": small, "wheelset2": small, "wheelset3": big, "wheelset4": big})
-    assert bogies_at_rest(rear, t.size - 1) == ["bogie 1"]
-    both = synthetic.run(t, lateral={f"wheelset{i}": big for i in range(1, 5)})
-    assert bogies_at_rest(both, t.size - 1) == []
-    rest = synthetic.run(t, lateral={f"wheelset{i}": 0.1 * small for i in range(1, 5)})
-    assert bogies_at_rest(rest, t.size - 1) == []
+    y25 = WagonModel()
+    names = leading_bodies(y25)
+    assert names == ["wheelset1_y", "bogie1_y", "wheelset3_y", "bogie2_y"]
+    rear = [6e-4, 9e-4, 6e-3, 4e-3]
+    assert quiet_bogies(y25, names, rear) == ["bogie1"]
+    assert hunting_bodies(y25, names, rear) == ("wheelset3", "bogie2")
+    assert quiet_bogies(y25, names, [6e-3, 4e-3, 6e-3, 4e-3]) == []
+    assert hunting_bodies(y25, names, [6e-3, 4e-3, 6e-3, 4e-3]) == ("wheelset1", "bogie1", "wheelset3", "bogie2")
+    assert quiet_bogies(y25, names, [6e-5, 9e-5, 6e-5, 4e-5]) == [] and hunting_bodies(y25, names, [6e-5] * 4) == ()
+    car = VehicleModel(Path(__file__).resolve().parent / "data" / "vehicles" / "two_axle.toml")
+    two = leading_bodies(car)
+    assert quiet_bogies(car, two, [6e-4, 6e-3]) == [] and len(hunting_bodies(car, two, [6e-4, 6e-3])) == 2

@@ -51,64 +51,6 @@ def _speed_panels(fig, top, bottom, top_label: str, bottom_label: str, title: st
     return fig
 
 
-def _envelope(t, y, window: float = 1.0):
-    """Running max |y| over ``window`` [s] (the outline of a dense oscillation drawn against speed)."""
-    y = np.abs(np.asarray(y, dtype=float))
-    if t.size < 2:
-        return y
-    n = max(1, int(round(window / max(float(np.median(np.diff(t))), 1e-12))))
-    pad = np.concatenate([np.full(n - 1, y[0]), y])
-    return np.lib.stride_tricks.sliding_window_view(pad, n).max(axis=1)
-
-
-def plot_ramp(result):
-    """Lateral displacements along a speed ramp, against speed (seed Figs. 12, 13), with the saddle
-    node found by constant-speed runs.
-
-    Each body's trace is drawn faintly with its envelope (max |y| over 1 s) as a line on top, so that no
-    body's dense band hides another's. A ramp passes a fold late (the cycle lingers past it), so for a
-    jump the fold from the constant-speed runs and the speed at which the ramp's trace jumps are two
-    marks, each labelled as what it is."""
-    r = result.ramp
-    fig, ax = plt.subplots(figsize=(9, 4.5))
-    bodies = ("wheelset1", "bogie1", "carbody")
-    for k, b in enumerate(bodies):
-        y = 1e3 * r.lateral(b)
-        ax.plot(r.speed, y, lw=0.4, alpha=0.35, color=BODY_STYLE[b], zorder=2)
-        ax.plot(r.speed, 1e3 * _envelope(r.t, r.lateral(b)), lw=1.3, color=BODY_STYLE[b], zorder=4 + k,
-                label=f"{body_name(b)} (trace and its 1 s envelope)")
-    if np.isfinite(result.speed):
-        u = result.uncertainty if np.isfinite(result.uncertainty) else 0.0
-        what = ("limit cycle collapses (constant-speed runs)" if result.kind == "collapse" else
-                "fold: the small cycle ends (constant-speed runs)" if result.kind == "jump" else result.kind)
-        ax.axvspan(result.speed - u, result.speed + u, color="r", alpha=0.25, zorder=1,
-                   label=f"{what}: {speed_pm(result.speed, result.uncertainty)}")
-    if np.isfinite(result.ramp_estimate):
-        seen = "jumps to the large cycle" if result.kind == "jump" else "collapses"
-        ax.axvline(result.ramp_estimate, color="r", ls=":", lw=1.2, zorder=3,
-                   label=f"the ramp's trace {seen} at {result.ramp_estimate:.2f} m/s")
-    ax.set_xlabel("speed [m/s]")
-    ax.set_ylabel("lateral displacement [mm]")
-    add_kmh_axis(ax)
-    ax.grid(alpha=0.3)
-    legend_outside(ax)
-    ax.set_title(ramp_title(r), fontsize=10)
-    return fig
-
-
-def ramp_title(r) -> str:
-    """"Ramp down at 0.02 m/s² from 30 to 16.5 m/s", from the speeds the run reached; where the run ended
-    before its planned end speed, that is said too."""
-    down = r.speed_v[-1] < r.speed_v[0]
-    rate = abs(r.speed_v[-1] - r.speed_v[-2]) / max(r.speed_t[-1] - r.speed_t[-2], 1e-12) if r.speed_v.size > 1 else 0.0
-    v0, v1 = float(r.speed[0]), float(r.speed[-1])
-    title = f"Ramp {'down' if down else 'up'} at {rate:.2g} m/s² from {v0:.4g} to {v1:.4g} m/s"
-    planned = float(r.speed_v[-1])
-    if abs(v1 - planned) > 1e-6 * max(1.0, abs(planned)):
-        title += f" (planned to {planned:.4g} m/s; the run ended there)"
-    return title
-
-
 #: A branch whose damping ratio stays below this at every grid speed is an undamped mode (a sticking
 #: dry-friction element is an undamped spring), not a hunting mode, however small its ζ [-].
 NEUTRAL_DAMPING = 1e-4
@@ -187,32 +129,6 @@ def plot_bifurcation(speeds, maxima_by_start, ax=None):
     add_kmh_axis(ax)
     ax.grid(alpha=0.3)
     legend(ax)
-    return fig
-
-
-def plot_sensitivity(result):
-    """Critical speeds of every variant of the assumed parameters, beside the baseline."""
-    rows = result.rows()
-    labels = [r[0] for r in rows]
-    fig, axes = plt.subplots(1, 3, figsize=(12, 0.4 * len(rows) + 1.5), sharey=True)
-    for ax, j, title in zip(axes, (2, 3, 4), ("linear (stick)", "sweep onset", "ramp collapse")):
-        vals = np.array([r[j] for r in rows])
-        ax.barh(range(len(rows)), vals, color=["k"] + ["C0", "C3"] * ((len(rows) - 1) // 2))
-        ax.axvline(vals[0], color="k", lw=0.8, ls="--")
-        finite = vals[np.isfinite(vals)]
-        if finite.size:
-            span = max(1.0, finite.max() - finite.min())
-            ax.set_xlim(finite.min() - 0.5 * span, finite.max() + 0.5 * span)
-        else:                                   # e.g. the quick study skips the sweep
-            ax.set_xticks([])
-            ax.text(0.5, 0.5, "not computed", transform=ax.transAxes, ha="center", va="center", color="0.4")
-        ax.set_title(title + " [m/s]", fontsize=9)
-        ax.grid(alpha=0.3, axis="x")
-        ax.xaxis.set_major_locator(matplotlib.ticker.MaxNLocator(5))
-    axes[0].set_yticks(range(len(rows)))
-    axes[0].set_yticklabels(labels, fontsize=MIN_FONT)
-    axes[0].invert_yaxis()
-    fig.tight_layout()
     return fig
 
 

@@ -26,7 +26,7 @@ def _largest_offset(offsets, bodies) -> str:
 
 
 def sweep_table(res) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of a limit-cycle sweep (:class:`~railhunt.studies.hunting.LimitCycleResult`).
+    """Header and rows of a limit-cycle sweep (:class:`~railhunt.studies.speed_sweep.LimitCycleResult`).
 
     Per speed (m/s and km/h): the oscillation amplitude of every body (half the peak-to-peak lateral
     motion over the last seconds), the largest offset (the centre of a body's motion, where dry

@@ -19,6 +19,8 @@ from railhunt.studies.hunting_threshold import HUNTING_THRESHOLD
 
 #: The averaging window of every amplitude and safety maximum [s] (the Y25 sweep's, seed Fig. 11).
 WINDOW = 5.0
+#: Amplitude of the fixed-conicity Klingel curve [mm] (EN 15302 quotes λ at 3 mm).
+REFERENCE_AMPLITUDE_MM = 3.0
 #: Safety maxima of each run kept per speed: column name → key of ``SimulationResult.safety``.
 SAFETY_COLUMNS = {"y_over_q_2m_max": "y_over_q_2m_max", "track_shifting_force_2m_max": "track_shifting_force_2m_max_N",
                   "bogie_acceleration_max": "bogie_lateral_acceleration_max_m_s2",
@@ -80,9 +82,10 @@ class PerturbedSweep:
     def hunting_mask(self, threshold: float = HUNTING_THRESHOLD) -> np.ndarray:
         """Speeds of the hunting range: from the lowest speed of the contiguous run of speeds, around
         the largest wheelset oscillation, at which a wheelset oscillates by more than ``threshold``
-        [m], every speed above it that does (as :meth:`railhunt.studies.hunting.LimitCycleResult.
-        hunting_mask` for the Y25). A very slow run can still be decaying after the sweep's duration
-        (creep damping grows like 1/V); it is not hunting."""
+        [m], every speed above it that does (as
+        :meth:`railhunt.studies.speed_sweep.LimitCycleResult.hunting_mask`). A very slow run can
+        still be decaying after the sweep's duration (creep damping grows like 1/V); it is not
+        hunting."""
         w = self.wheelset_oscillation()
         ok = np.array([s == "ok" for s in self.status]) & np.isfinite(w)
         above = ok & (w > threshold)
@@ -197,17 +200,96 @@ def contact_tables(model) -> list:
     return [(k[0], k[1], t) for k, t in model.assembly.tables.items() if t is not None]
 
 
-def frequency_versus_speed(sweep: PerturbedSweep, model, *, reference_amplitude_mm: float = 3.0,
+@dataclass
+class FrequencyResult:
+    """Dominant hunting frequency versus speed beside Klingel's kinematic frequency (seed Fig. 17).
+
+    Attributes
+    ----------
+    speeds : ndarray (n,)
+        Speeds [m/s].
+    frequency_hz : ndarray (n,)
+        Dominant frequency of the sweep's frequency body's lateral motion (Welch, last 5 s of each
+        run) [Hz]; NaN where the vehicle does not hunt or the run failed.
+    wheelset_amplitude_mm : ndarray (n,)
+        Mean over the wheelsets of the oscillation amplitude (half peak-to-peak, last 5 s) [mm].
+    conicity : ndarray (n,)
+        Equivalent conicity (EN 15302) of the contact table at ``wheelset_amplitude_mm`` [-]; NaN where
+        that amplitude is below ``min_amplitude_mm`` (default 1 mm: below it the equivalent
+        conicity of these profiles rises steeply and the run is barely hunting).
+    klingel_hz : ndarray (n,)
+        Klingel's frequency with ``conicity`` [Hz].
+    reference_amplitude_mm : float
+        Fixed amplitude of the second Klingel curve [mm].
+    conicity_reference : float
+        Equivalent conicity at ``reference_amplitude_mm`` [-].
+    klingel_reference_hz : ndarray (n,)
+        Klingel's frequency with ``conicity_reference`` [Hz].
+    r0_m, b0_m : float
+        Nominal rolling radius and half the tape-circle distance [m].
+    status, message : str
+    """
+
+    speeds: np.ndarray
+    frequency_hz: np.ndarray
+    wheelset_amplitude_mm: np.ndarray
+    conicity: np.ndarray
+    klingel_hz: np.ndarray
+    reference_amplitude_mm: float
+    conicity_reference: float
+    klingel_reference_hz: np.ndarray
+    r0_m: float
+    b0_m: float
+    status: str = "ok"
+    message: str = ""
+
+    def ratio(self) -> np.ndarray:
+        """Measured over Klingel (amplitude-dependent conicity) frequency [-]."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return self.frequency_hz / self.klingel_hz
+
+    def to_xarray(self):
+        import xarray as xr
+
+        return xr.Dataset(
+            {"frequency_hz": ("speed", self.frequency_hz,
+                              {"units": "Hz", "long_name": "dominant lateral frequency (Welch)"}),
+             "wheelset_amplitude": ("speed", self.wheelset_amplitude_mm,
+                                    {"units": "mm", "long_name": "mean wheelset oscillation amplitude, last 5 s"}),
+             "conicity": ("speed", self.conicity,
+                          {"units": "1", "long_name": "equivalent conicity at the wheelset amplitude (EN 15302)"}),
+             "klingel_hz": ("speed", self.klingel_hz,
+                            {"units": "Hz", "long_name": "Klingel frequency at the wheelset amplitude's conicity"}),
+             "klingel_reference_hz": ("speed", self.klingel_reference_hz,
+                                      {"units": "Hz", "long_name": f"Klingel frequency at the conicity for "
+                                                                   f"{self.reference_amplitude_mm:g} mm"})},
+            coords={"speed": ("speed", self.speeds, {"units": "m/s"})},
+            attrs={"reference_amplitude_mm": self.reference_amplitude_mm,
+                   "conicity_reference": self.conicity_reference, "r0_m": self.r0_m, "b0_m": self.b0_m,
+                   "status": self.status, "message": self.message,
+                   "title": "hunting frequency versus speed (seed Fig. 17)"})
+
+    def plot(self, **kwargs):
+        from railhunt.plots import studies as plots_studies
+
+        return plots_studies.plot_frequency_versus_speed(self, **kwargs)
+
+
+def frequency_versus_speed(sweep: PerturbedSweep, model, *, reference_amplitude_mm: float = REFERENCE_AMPLITUDE_MM,
                            min_amplitude_mm: float = 1.0):
     """The sweep's hunting frequency beside Klingel's kinematic frequency f = V/(2π) √(λ/(r0 b0))
     (Klingel 1883; :func:`railhunt.dynamics.spectrum.klingel_frequency`), with λ the equivalent
     conicity (EN 15302) of the vehicle's first contact table at the wheelsets' mean oscillation
     amplitude, and at ``reference_amplitude_mm`` [mm]; r0 the first wheelset's nominal rolling
-    radius, b0 half the table's tape-circle distance. As
-    :func:`railhunt.studies.studies.frequency_versus_speed` for the Y25 (the same result class);
-    NaN conicities where the vehicle has no rolled table."""
+    radius, b0 half the table's tape-circle distance; NaN conicities where the vehicle has no
+    rolled table. Frequencies only where the vehicle hunts (:meth:`PerturbedSweep.hunting_mask`):
+    a slow run still decaying after the sweep's duration has a spectral peak too, but it is not a
+    limit cycle. ``min_amplitude_mm`` [mm]: no amplitude-dependent conicity below it.
+
+    The seed (Fig. 17) finds the frequency rising with speed, but not proportionally. Doubt: a
+    vehicle's frequency is not expected to follow Klingel (the bogie frame, the suspension and
+    flange contact change it; seed §4.3); the comparison shows by how much."""
     from railhunt.dynamics.spectrum import klingel_frequency
-    from railhunt.studies.studies import FrequencyResult
     from railhunt.text import speed_g
 
     tables = contact_tables(model)

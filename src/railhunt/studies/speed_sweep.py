@@ -10,8 +10,7 @@ A worker rebuilds the vehicle from its recipe (:func:`model_recipe`: the descrip
 its parameter values, or the Y25's parameter set) once per process, and checks that it is the
 vehicle the sweep was given (:func:`railhunt.studies.chunked_run.model_digest`).
 
-This is the Y25's sweep (``railhunt.studies.hunting.limit_cycles``) made general: the bodies are
-the vehicle's own (wheelsets, bogie frames, carbodies by their roles in
+The bodies are the vehicle's own (wheelsets, bogie frames, carbodies by their roles in
 :mod:`railhunt.studies.outputs`), the frequency and the bifurcation maxima are those of the
 vehicle's rearmost frame (the Y25's bogie 2).
 """

@@ -18,8 +18,11 @@ import numpy as np
 from railhunt.text import speed_g
 
 #: Difference of the largest wheelset oscillation of the two families [m] above which they end on
-#: different attractors (the Y25's: :data:`railhunt.studies.studies.COEXISTENCE_THRESHOLD`).
-from railhunt.studies.studies import COEXISTENCE_THRESHOLD  # noqa: E402
+#: different attractors. Half the hunting threshold: on the Y25, runs of 25 s near a bifurcation
+#: still differ by up to ~0.35 mm from transients (measured at 20.75 m/s: 2.53 mm after 25 s,
+#: 2.24 mm after 50 s), while its distinct cycles differ by ~0.8 mm (21 m/s: 2.5 and 3.3 mm, stable
+#: over 100 s).
+COEXISTENCE_THRESHOLD = 5e-4
 #: Local maxima kept per run.
 MAX_PEAKS = 40
 #: Window of the maxima and oscillations at the end of every run [s].

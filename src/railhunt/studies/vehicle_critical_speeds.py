@@ -63,8 +63,7 @@ class VehicleCriticalSpeeds:
     concurrent: list = field(default_factory=list)       # stages run in a thread beside the others
 
     def summary(self) -> dict:
-        """The numbers, with the key names of the Y25's ``critical_speed.json``
-        (:meth:`railhunt.studies.hunting.CriticalSpeedResult.summary`) for the same quantities."""
+        """The numbers of ``critical_speed.json``, the same keys for every vehicle."""
         def num(v):
             return float(v) if v is not None and np.isfinite(v) else None
 

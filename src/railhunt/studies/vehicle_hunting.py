@@ -1,7 +1,7 @@
 """Hunting of any assembled vehicle: time-domain runs, limit cycles against speed, the linear
 critical speed from the eigenvalues, and the nonlinear critical speed coming down from a large
-cycle. The Y25 studies (:mod:`railhunt.studies.hunting`) do the seed's programme on the wagon;
-these work on every :class:`~railhunt.vehicle.model.VehicleModel` by the names of its states.
+cycle. They work on every :class:`~railhunt.vehicle.model.VehicleModel` (the built-in Y25's
+:class:`~railhunt.vehicle.wagon.WagonModel` included) by the names of its states.
 """
 from __future__ import annotations
 
@@ -515,6 +515,37 @@ PROBE_EVERY = 4
 MIN_PERIODS = 3.0
 #: Lateral displacement of the perturbed starts [m] (that of :func:`run`).
 PROBE_SIZE = 5e-3
+#: A bogie whose wheelsets move by less than this fraction of the most moving bogie's does not hunt
+#: on that cycle [-], though above the threshold: the Y25's one-bogie flange cycle has 0.5–0.75 mm
+#: at the quiet bogie's wheelsets against 6.3 mm at the other's, its both-bogie cycle 6.3 mm at
+#: every wheelset.
+QUIET_BOGIE_FRACTION = 0.25
+
+
+def hunting_bodies(model: VehicleModel, names, amplitudes, threshold: float = HUNTING_THRESHOLD) -> tuple:
+    """The bodies among ``names`` (state names, "<body>_y") that hunt on a cycle whose lateral
+    amplitudes are ``amplitudes`` [m]: above ``threshold`` [m], and not in a bogie (:func:`bogie_groups`)
+    whose wheelsets among ``names`` move by less than :data:`QUIET_BOGIE_FRACTION` of the most
+    moving bogie's (:func:`quiet_bogies`)."""
+    groups = dict(bogie_groups(model))
+    quiet = {f"{b}_y" for g in quiet_bogies(model, names, amplitudes) for b in [g, *groups[g]]}
+    return tuple(n[:-2] if n.endswith("_y") else n for n, a in zip(names, amplitudes)
+                 if a > threshold and n not in quiet)
+
+
+def quiet_bogies(model: VehicleModel, names, amplitudes) -> list[str]:
+    """The frames of the bogies (:func:`bogie_groups`) whose wheelsets among ``names`` move by less
+    than :data:`QUIET_BOGIE_FRACTION` of the most moving bogie's, where that one moves by more than
+    :data:`HUNTING_THRESHOLD` ([] where the bogies move alike, nothing hunts, or the vehicle has
+    fewer than two bogies)."""
+    groups = [(g, ws) for g, ws in bogie_groups(model) if g not in ws]      # frames, not lone wheelsets
+    amp = dict(zip(names, amplitudes))
+    per = {g: max((float(amp[f"{w}_y"]) for w in ws if f"{w}_y" in amp), default=math.nan) for g, ws in groups}
+    per = {g: a for g, a in per.items() if np.isfinite(a)}
+    if len(per) < 2 or max(per.values()) <= HUNTING_THRESHOLD:
+        return []
+    top = max(per.values())
+    return [g for g, a in per.items() if a < QUIET_BOGIE_FRACTION * top]
 
 
 def bogie_groups(model: VehicleModel) -> list[tuple[str, list[str]]]:
@@ -803,9 +834,7 @@ class _BranchSearch:
 
     def _close(self, b, bracket, lowest, end):
         b.bracket, b.lowest, b.end = bracket, lowest, end
-        threshold = self.settings["threshold"]
-        b.bodies = tuple(n[:-2] if n.endswith("_y") else n for n, a in zip(self.names, lowest.amplitudes)
-                         if a > threshold)
+        b.bodies = hunting_bodies(self.model, self.names, lowest.amplitudes, self.settings["threshold"])
 
 
 @dataclass
@@ -948,9 +977,8 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
     2. **Smaller steps, then bisection.** Where a step loses the cycle, the branch goes back to
        the last cycle and comes down in steps of ``step / REFINE`` (:data:`REFINE`); where one of
        those loses it, the last step is bisected to ``tol`` [m/s], each trial started from the
-       cycle at the lowest speed that kept it (the Y25's refinement,
-       :func:`railhunt.studies.hunting.nonlinear_critical_speed`, by
-       :func:`railhunt.dynamics.ramp.bisect_saddle_node`). The end bracket is (highest speed
+       cycle at the lowest speed that kept it (:func:`railhunt.dynamics.ramp.bisect_saddle_node`,
+       the seed's refinement of a ramp's estimate). The end bracket is (highest speed
        without the cycle, lowest with it).
     3. **Every cycle met.** A step or a trial that lost the cycle but is sustained has landed on
        another one (on the Cooperrider car, both bogies' cycle on the rear bogie's): it starts a

@@ -1,15 +1,20 @@
 """The second saddle node of any assembled vehicle: where the small cycle born at the linear
-critical speed ends and the vehicle jumps to its large (flange) cycle (seed §4.1; on the Y25 the
-second saddle node of :func:`railhunt.studies.hunting.upper_saddle_node`).
+critical speed ends and the vehicle jumps to its large (flange) cycle (seed §4.1).
 
 The small cycle is entered from a small perturbation just above the linear critical speed and
 carried up in speed by constant-speed runs, each from the state the one before ended in (a ramp in
-steps), until a wheelset reaches its flange: the jump. The fold behind the jump is then bracketed
-as the Y25's is: runs started on the small cycle (the state the walk had at a lower speed, before
+steps), until a wheelset reaches its flange: the jump. The walk passes the fold late (the cycle
+lingers past it), so the fold behind the jump is then bracketed by escape times: runs started on the small cycle (the state the walk had at a lower speed, before
 the jump) escape to the flange or stay within ``escape_duration``; the highest speed that stays and
 the lowest that escapes are bisected, and the bracket is widened by the resolution of a survival of
 that length, from the escape times T (past a fold 1/T² grows linearly with the speed: Strogatz
 2015, §4.3).
+
+Why escape times and not survival runs of fixed length: just past a fold the cycle lingers for
+T ≈ π/sqrt(c (V − V_fold)) (Strogatz 2015, §4.3), and c can be small. On the Y25 (measured: from
+a ramp's states the small cycle escapes after 29, 34, 42 and 150 s at 54.8, 54.5, 54.0 and
+53.0 m/s, c ≈ 0.004 1/(s² m/s)) a constant-speed run of 25 s cannot tell a cycle from one
+lingering 2 m/s past its fold.
 """
 from __future__ import annotations
 
@@ -26,17 +31,19 @@ from railhunt.vehicle.model import VehicleModel
 
 #: A wheelset is on its flange where the contact angle of its table exceeds this [rad]: S1002 on
 #: UIC60 (the Y25, the two-axle wagon) from 4.85 mm, the Cooperrider car's profiles from 7.47 mm;
-#: the tread's angles are a few degrees, the flange's up to 70°. The Y25's own studies put flange
-#: contact from 4.5 mm (railhunt.studies.formulations.flange_contact_onset); its large cycle reaches
-#: 6.1-6.3 mm.
+#: the tread's angles are a few degrees, the flange's up to 70°.
+#: railhunt.studies.formulations.flange_contact_onset puts the Y25's flange contact from 4.5 mm; its
+#: large cycle reaches 6.1-6.3 mm.
 FLANGE_ROOT_ANGLE = math.radians(10.0)
-#: The walk's speed steps [m/s] and run length [s]: 0.5 m/s per 10 s, the Y25 chain's ramp rate.
+#: The walk's speed steps [m/s] and run length [s]: 0.5 m/s per 10 s, a ramp of 0.05 m/s². A ramp
+#: lags a fold by about 2.3 (rate²/c)^(1/3) (Haberman 1979): on the Y25 (c ≈ 0.0035 1/(s² m/s))
+#: 2–3 m/s at 0.05 m/s², so the walk still jumps below 1.5 × its linear critical speed.
 WALK_STEP = 0.5
 WALK_DURATION = 10.0
-#: Settling of the small start just above the linear critical speed [s] (the Y25's ramp settles 25 s).
+#: Settling of the small start just above the linear critical speed [s] (the seed's runs: 25 s).
 WALK_SETTLE = 25.0
 #: The escape runs start from the walk's state at least this long before the jump [s] (near its
-#: end the small cycle's basin is thin), as the Y25's do from its ramp.
+#: end the small cycle's basin is thin).
 BEFORE_JUMP = 2.0
 
 
@@ -107,8 +114,8 @@ def second_saddle_node(model: VehicleModel, linear_speed: float, *, v_max: float
     Parameters
     ----------
     v_max : float, optional
-        Highest speed searched [m/s] (default 1.5 × ``linear_speed``; the Y25: 59.5 m/s, its own
-        chain searches to 60).
+        Highest speed searched [m/s] (default 1.5 × ``linear_speed``; the Y25: 59.5 m/s, above
+        the seed's sweep, which ends at 57 m/s).
     small : float
         Lateral displacement of every wheelset of the small start [m] (on the tread), at
         ``linear_speed`` + 1 m/s.

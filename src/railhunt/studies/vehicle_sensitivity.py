@@ -3,7 +3,7 @@ assumptions: each is moved down and up, and the linear critical speed (and, unle
 nonlinear one) of every variant is computed on the vehicle's own model.
 
 The assumptions are those of the description: on the Y25's schema the parameter file's assumed
-values (:data:`railhunt.studies.sensitivity.ASSUMPTIONS`, with their ranges); in a described
+values (:data:`Y25_ASSUMPTIONS`, with their ranges); in a described
 vehicle every numeric parameter whose ``source`` starts with "assumption", moved by
 :data:`FACTORS`.
 """
@@ -17,21 +17,47 @@ import numpy as np
 
 #: Low and high factor of a described vehicle's assumed parameter.
 FACTORS = (0.9, 1.1)
+#: The Y25 parameter set's assumptions (values the seed does not give; model notes): (dotted key,
+#: low, high, how) with "scale" a factor of the value, "set" the value itself.
+Y25_ASSUMPTIONS = (
+    ("geometry.half_suspension_spacing", 0.9, 1.1, "scale"),
+    ("geometry.pivot_height", 0.9, 1.1, "scale"),
+    ("geometry.primary_height", 0.9, 1.1, "scale"),
+    ("contact.shear_modulus", 0.9, 1.1, "scale"),
+    ("contact.poisson_ratio", 0.25, 0.30, "set"),
+    ("contact.rigid_spreading_load", 0.5, 2.0, "set"),     # rigid only: the dynamic wheel load range (× static)
+    ("contact.normal_damping", 0.3, 3.0, "scale"),          # elastic only: 2-20 % of critical (parameter file)
+    ("primary.vertical.clearance", 0.9, 1.1, "scale"),
+)
+#: Y25 assumptions that act in one contact formulation only (the other's value changes nothing).
+Y25_FORMULATION_ONLY = {"contact.rigid_spreading_load": "rigid", "contact.normal_damping": "elastic"}
+
+
+def y25_assumptions(params) -> list[tuple[str, float, float]]:
+    """(key, low, high) [the key's unit] of :data:`Y25_ASSUMPTIONS` for a Y25 parameter set
+    (``WagonParameters``), without those of the contact formulation it does not use."""
+    from railhunt.vehicle.parameters import to_dict
+
+    data = to_dict(params)
+    out = []
+    for key, lo, hi, how in Y25_ASSUMPTIONS:
+        if Y25_FORMULATION_ONLY.get(key, params.contact.formulation) != params.contact.formulation:
+            continue
+        v0 = data
+        for part in key.split("."):
+            v0 = v0[part]
+        out.append((key, float(v0 * lo if how == "scale" else lo), float(v0 * hi if how == "scale" else hi)))
+    return out
 
 
 def assumptions(model) -> list[tuple[str, float, float, str]]:
     """(key, low, high, unit) of every assumed parameter of the vehicle's description [its unit]."""
     desc = model.description
     if desc.parameter_kind == "y25":
-        from railhunt.studies.sensitivity import variants
-
-        out, seen = [], {}
-        for label, key, value, _ in variants(model.params)[1:]:
-            seen.setdefault(key, []).append(value)
         from railhunt.vehicle.parameters import describe
 
         units = {k: u for k, _, u, _ in describe(model.params)}
-        return [(k, min(v), max(v), units.get(k, "") or "-") for k, v in seen.items()]
+        return [(k, lo, hi, units.get(k, "") or "-") for k, lo, hi in y25_assumptions(model.params)]
     from railhunt.studies.vehicle_kclear import _flat
 
     out = []

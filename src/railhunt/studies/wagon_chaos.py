@@ -69,6 +69,7 @@ log-growth after it, over whole periods of the section (:func:`_aligned_estimate
 """
 from __future__ import annotations
 
+import functools
 import math
 import tempfile
 import time
@@ -79,14 +80,27 @@ import numpy as np
 
 from railhunt.dynamics.chaos import (LyapunovResult, MotionClass, classify_motion, lyapunov_dopri5,
                                      lyapunov_rk4, poincare_section)
-from railhunt.studies.hunting import _params_json, model_from_json
 from railhunt.studies.simulate import SimulationResult, simulate, positive_values
 from railhunt.errors import RailhuntInputError
 from railhunt.text import speed_g, stopped
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
-from railhunt.vehicle.parameters import WagonParameters, load_parameters
+from railhunt.vehicle.parameters import WagonParameters, from_dict, load_parameters, to_dict
 from railhunt.vehicle.wagon import WagonModel
+
+
+def _params_json(params: WagonParameters | None) -> str:
+    import json
+
+    return json.dumps(to_dict(params if params is not None else load_parameters()), sort_keys=True)
+
+
+@functools.lru_cache(maxsize=8)
+def model_from_json(params_json: str) -> WagonModel:
+    """A wagon model for a parameter set given as JSON (cached per process, for sweep workers)."""
+    import json
+
+    return WagonModel(from_dict(json.loads(params_json), source="sweep parameters"))
 
 __all__ = ["MotionResult", "motion_at_speed", "motion_task", "ChaosScanResult", "chaos_scan",
            "DivergenceResult", "divergence_speed", "divergence_task", "MOTION_CLASSES"]
@@ -107,7 +121,7 @@ LYAPUNOV_INTERVAL = 0.01
 #: Largest number of Poincaré points kept per speed in a scan.
 MAX_SECTION_POINTS = 400
 #: Half peak-to-peak motion below which a run is stationary [m]: the hunting threshold of
-#: railhunt.studies.hunting (0.1 mm); below the critical speed dry friction stops the motion.
+#: railhunt.studies.hunting_threshold (0.1 mm); below the critical speed dry friction stops the motion.
 AMPLITUDE_TOL = 1e-4
 #: λ_max above which (and above 3 standard errors) a motion is chaotic [1/s]. On a periodic or
 #: quasi-periodic attractor λ_max = 0; the finite-size estimate over T = 30 s deviates by O(1/T)
