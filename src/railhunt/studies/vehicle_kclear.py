@@ -178,6 +178,9 @@ def impact_stiffness_study(model, key: str, *, speed: float, factors=FACTORS, qu
         out.amplitudes.append(amp)
         out.steps.append(float(r.dt))
         out.statuses.append(nl.status if r.status == "ok" else f"{nl.status}; run {r.status}")
+        if not math.isfinite(nl.critical_speed):
+            # named, so that the range of the others is not read as covering every value
+            out.notes.append(f"{key} {k:g} {unit}: no nonlinear critical speed ({nl.message.split('; ')[0]})")
     v = np.array(out.critical_speeds)
     spread = float(np.nanmax(v) - np.nanmin(v)) if np.any(np.isfinite(v)) else math.nan
     out.status = "ok" if all(s == "ok" for s in out.statuses) else "warning"
@@ -186,5 +189,6 @@ def impact_stiffness_study(model, key: str, *, speed: float, factors=FACTORS, qu
                    f"{tol if tol is not None else (1.0 if quick else 0.25):g} m/s); oscillation on the large cycle at "
                    f"{speed_g(speed)} "
                    f"{_f(1e3 * np.nanmin(out.amplitudes), 2)}–{_f(1e3 * np.nanmax(out.amplitudes), 2)} mm")
+    out.message += "".join(f"; {n}" for n in out.notes)
     out.wall_s = time.perf_counter() - t0
     return out
