@@ -164,4 +164,4 @@ def test_simulate_and_sweep_do_not_branch_on_the_default_vehicle():
 
     for f in (cli.simulate_command, cli.sweep_command, cli_vehicle.simulate, cli_vehicle.sweep):
         src = inspect.getsource(f)
-        assert "is_default" not in src and "WagonParameters" not in src and "studies.hunting" not in src, f.__name__
+        assert "is_default" not in src and "WagonParameters" not in src and "load_parameters" not in src, f.__name__

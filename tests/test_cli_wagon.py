@@ -1,6 +1,7 @@
 """The commands that run the wagon, as a new user meets them (issue 8, items 4–7 and 11):
 a run that stops, lengths in mm, Ctrl-C, Dask errors, parameter files and ``--set``."""
 import json
+import math
 import os
 import signal
 import socket
@@ -342,56 +343,56 @@ def test_no_developer_machine_paths_in_docs_or_sources():
             assert bad not in text, f"{f.relative_to(REPO)} names {bad}"
 
 
-# -- --dt reaches every run of the Y25's critical speeds and report -----------------------------------
+# -- --dt reaches every run of the critical speeds and report, on the Y25 -----------------------------
 
 class _Still:
-    """A run that stays centred (what the studies read of a SimulationResult)."""
+    """A run that stays centred (what the studies read of a VehicleRun), or, from ``jump`` [m/s] up,
+    sits 6 mm off centre (on the flange)."""
 
-    def __init__(self, speed=20.0, duration=1.0):
-        self.status, self.message = "ok", "ok"
+    def __init__(self, model, speed, duration, dt, jump=math.inf):
+        self.status, self.message, self.dt, self.step = "ok", "ok", dt, None
         self.t = np.linspace(0.0, duration, 21)
-        self.speed = np.full(self.t.size, float(np.min(speed) if np.ndim(speed) == 0 else 20.0))
-        self.states = np.zeros((self.t.size, 90))
-
-    def lateral(self, body):
-        return np.zeros(self.t.size)
-
-    def window(self, last=5.0):
-        return self.t >= self.t[-1] - last
-
-    def oscillation_amplitudes(self, last=5.0):
-        return {f"wheelset{i}": 0.0 for i in range(1, 5)}
+        self.states = np.zeros((self.t.size, model.n_state))
+        if speed >= jump:
+            for w in model.description.wheelsets:
+                self.states[:, model.index(f"{w.name}_y")] = 6e-3
 
 
-def test_the_y25_refinements_run_at_the_given_step(monkeypatch):
-    """dt reaches the ramp up, the jump's bisection runs, the escape runs and the onset's runs."""
-    from railhunt.studies import hunting as H
+def test_the_refinements_run_at_the_given_step(monkeypatch):
+    """dt reaches every run of the second saddle node (the small start, the walk up, the escape runs
+    and their bisection) and of the onset's scan, on the WagonModel (the runs are stubbed: only the
+    plumbing is under test)."""
+    from railhunt.studies import vehicle_hunting as H
+    from railhunt.studies import vehicle_onset as O
+    from railhunt.studies import vehicle_saddle as U
+    from railhunt.vehicle.wagon import WagonModel
 
-    steps = []
+    model = WagonModel()
+    steps, speeds = [], []
 
-    def fake(*, dt=None, speed=None, duration=1.0, **kw):
+    def fake(m, speed, duration, *, dt=None, **kw):
         steps.append(dt)
-        return _Still(speed, duration)
+        speeds.append(speed)
+        return _Still(m, speed, duration, dt, jump=42.0)
 
-    monkeypatch.setattr(H, "simulate", fake)
-    model = H.WagonModel()
-    H.upper_saddle_node(model=model, lo=24.0, hi=25.0, refine_tol=0.5, refine_duration=1.0, settle=1.0, rate=1.0,
-                        dt=2.5e-4)
-    assert H._escape_time(model, 20.0, np.zeros(model.n_state), 1.0, 1e-2, "rk4_split", dt=2.5e-4) == np.inf
-    sweep = type("S", (), {"speeds": np.array([25.0, 26.0]), "hunting_mask": lambda self: np.array([False, True])})()
-    H.hunting_onset(model=model, sweep=sweep, refine_tol=0.5, refine_duration=1.0, dt=2.5e-4)
-    assert len(steps) >= 4 and set(steps) == {2.5e-4}, steps
+    monkeypatch.setattr(U, "run", fake)
+    monkeypatch.setattr(H, "run", fake)
+    r = U.second_saddle_node(model, 40.0, v_max=43.0, duration=1.0, settle=1.0, escape_duration=2.0, tol=0.2,
+                             dt=2.5e-4)
+    assert r.jump_speed == 42.0 and r.status == "ok", r.message
+    assert any(41.0 < v < 42.0 for v in speeds)          # the escape runs below the jump
+    n = len(steps)
+    O.hunting_onset(model, 25.0, 26.0, step=1.0, tol=0.5, duration=1.0, window=0.25, dt=2.5e-4)
+    assert len(steps) >= n + 2 and n >= 4 and set(steps) == {2.5e-4}, steps
 
 
-def test_critical_speed_and_report_pass_dt_to_the_y25_studies(capsys, tmp_path, monkeypatch):
+def test_critical_speed_and_report_pass_dt_to_the_studies(capsys, tmp_path, monkeypatch):
     from railhunt.errors import RailhuntInputError
-    from railhunt.studies import hunting as H
     from railhunt.studies import vehicle_critical_speeds as VC
 
     def stop(*a, dt=None, **kw):
         raise RailhuntInputError(f"reached with dt={dt!r}")
 
-    monkeypatch.setattr(H, "critical_speeds", stop)
     # critical-speed runs the one chain on the Y25 (its dt reaches every study: test_vehicle_critical_speed)
     monkeypatch.setattr(VC, "critical_speeds", stop)
     refused(capsys, "critical-speed", "--out", tmp_path / "c", "--dt", "2.5e-4", words=["dt=0.00025"])
@@ -411,7 +412,6 @@ def test_critical_speed_without_vehicle_runs_the_one_chain_on_the_y25(capsys, tm
     """`railhunt critical-speed` (make run) is the chain of every vehicle on the built-in Y25, with
     --params, --set, --contact, --quick, --dt and --continuation reaching it as they reach any vehicle."""
     from railhunt.errors import RailhuntInputError
-    from railhunt.studies import hunting as H
     from railhunt.studies import vehicle_critical_speeds as VC
     from railhunt.vehicle.wagon import WagonModel
 
@@ -421,11 +421,7 @@ def test_critical_speed_without_vehicle_runs_the_one_chain_on_the_y25(capsys, tm
         seen.update(kw, model=model)
         raise RailhuntInputError("stopped before running")
 
-    def y25_chain(*a, **kw):
-        raise AssertionError("the Y25's own chain ran")
-
     monkeypatch.setattr(VC, "critical_speeds", stop)
-    monkeypatch.setattr(H, "critical_speeds", y25_chain)
     pfile = tmp_path / "p.toml"
     pfile.write_text(default_parameter_text().replace("mass = 11400.0", "mass = 11500.0", 1))
     refused(capsys, "critical-speed", "--params", pfile, "--set", "pivot.friction_coefficient=0.25", "--contact",
@@ -439,39 +435,3 @@ def test_critical_speed_without_vehicle_runs_the_one_chain_on_the_y25(capsys, tm
     # the same call as for a described vehicle, with the same model class of the same loader
     refused(capsys, "critical-speed", "--vehicle", "y25_empty", "--out", tmp_path / "d", words=["stopped"])
     assert isinstance(seen["model"], WagonModel) and seen["quick"] is False and seen["continuation"] is False
-
-
-def test_critical_speed_reports_each_stage_as_it_begins(monkeypatch):
-    """``make run``'s progress: critical_speeds calls ``stage(name, k, n)`` as each stage begins, in
-    the order of CRITICAL_SPEED_STAGES, and records each stage's wall time under the same name (the
-    studies are stubbed: only the plumbing is under test)."""
-    from railhunt.studies import hunting as H
-
-    seen, ran = [], []
-
-    class Stub:
-        status, speed, message, critical_speed = "ok", 1.0, "ok", 1.0
-
-    class Sweep(Stub):
-        dataset = {"frequency_hz": type("F", (), {"values": np.array([3.0])})()}
-
-        def wheelset_oscillation(self):
-            return np.array([1e-3])
-
-    def stub(name, value):
-        def f(*a, **kw):
-            ran.append((name, len(seen)))
-            return value
-        return f
-
-    monkeypatch.setattr(H, "linear_stability", stub("linear stability", Stub()))
-    monkeypatch.setattr(H, "limit_cycles", stub("sweep", Sweep()))
-    monkeypatch.setattr(H, "nonlinear_critical_speed", stub("ramp down and bisection", Stub()))
-    monkeypatch.setattr(H, "upper_saddle_node", stub("second saddle node", Stub()))
-    monkeypatch.setattr(H, "hunting_onset", stub("onset", Stub()))
-    res = H.critical_speeds(stage=lambda name, k, n: seen.append((name, k, n)))
-    n = len(H.CRITICAL_SPEED_STAGES)
-    assert seen == [(name, k, n) for k, name in enumerate(H.CRITICAL_SPEED_STAGES)]
-    # each study ran after its own stage was announced, and before the next one
-    assert ran == [(name, k + 1) for k, name in enumerate(H.CRITICAL_SPEED_STAGES)]
-    assert list(res.stage_wall_s) == list(H.CRITICAL_SPEED_STAGES)

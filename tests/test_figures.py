@@ -14,9 +14,9 @@ matplotlib.use("Agg")
 from matplotlib.lines import Line2D  # noqa: E402
 
 from railhunt.plots import chaos as plots_chaos, hunting as plots_hunting, vehicle as plots_vehicle  # noqa: E402
-from railhunt.studies.hunting import SaddleNodeResult  # noqa: E402
 from railhunt.dynamics.linear import linear_critical_speed  # noqa: E402
 from railhunt.studies.simulate import BODIES  # noqa: E402
+from railhunt.studies.speed_sweep import LimitCycleResult  # noqa: E402
 from railhunt.dynamics.systems import wheelset_matrix  # noqa: E402
 from railhunt.studies.wagon_chaos import ChaosScanResult, DivergenceResult  # noqa: E402
 from railhunt.report.tables import sweep_table  # noqa: E402
@@ -79,7 +79,23 @@ def stuck_sweep():
     safety = {"y_over_q_2m_max": [0.05] * 4 + [0.3, 0.35], "track_shifting_force_2m_max": [1e3] * 4 + [9e3, 11e3],
               "bogie_acceleration_max": [0.1] * 4 + [2.0, 2.4], "carbody_acceleration_max": [0.05] * 4 + [1.0, 1.1],
               "nadal_limit": [1.21] * 6, "prudhomme_limit": [23.02e3] * 6}
-    return synthetic.limit_cycles(SPEEDS, osc, off, [np.nan, np.nan, np.nan, 4.40, 2.4, 2.6], safety=safety)
+    return _sweep(SPEEDS, osc, off, [np.nan, np.nan, np.nan, 4.40, 2.4, 2.6], safety=safety)
+
+
+def _sweep(speeds, oscillation, offset, frequency_hz, safety):
+    """A sweep of the Y25's bodies (speed_sweep.LimitCycleResult, the result of ``railhunt sweep`` for
+    every vehicle) from per-body oscillation and offset arrays (body → values per speed) [m]."""
+    n = len(speeds)
+    osc = np.column_stack([np.asarray(oscillation[b], dtype=float) for b in BODIES])
+    off = np.column_stack([np.asarray(offset[b], dtype=float) for b in BODIES])
+    roles = ["wheelset" if b.startswith("wheelset") else "frame" if b.startswith("bogie") else "carbody" for b in BODIES]
+    data = {"amplitude": (("speed", "body"), np.abs(off) + osc), "oscillation": (("speed", "body"), osc),
+            "offset": (("speed", "body"), off), "frequency_hz": ("speed", np.asarray(frequency_hz, dtype=float)),
+            "status": ("speed", ["ok"] * n), "message": ("speed", [""] * n)}
+    for name, values in safety.items():
+        data[name] = ("speed", np.asarray(values, dtype=float))
+    ds = xr.Dataset(data, coords={"speed": np.asarray(speeds, dtype=float), "body": list(BODIES), "role": ("body", roles)})
+    return LimitCycleResult(ds, vehicle="Y25 wagon")
 
 
 def test_sweep_table_separates_offset_and_gives_no_frequency_without_hunting(stuck_sweep):
@@ -162,53 +178,6 @@ def test_stuck_run_has_no_frequency():
     assert r.offsets()["bogie2"] == pytest.approx(2e-3) and r.oscillation_amplitudes()["bogie2"] == pytest.approx(3e-5, rel=1e-2)
 
 
-# --- ramp: every legend entry visible, title in words ------------------------------------------------------
-def test_ramp_figure():
-    t = np.arange(0.0, 60.0, 0.01)
-    v = 30.0 - 0.25 * t
-    y = np.where(v > 16.0, 0.005, 0.0) * np.sin(2 * np.pi * 2.5 * t)
-    run = synthetic.run(t, lateral={"wheelset1": y, "bogie1": 1.3 * y}, speed=v)
-    res = SaddleNodeResult("collapse", 15.823456789, 0.041234, 15.6, ramp=run, status="ok",
-                           message="ok: limit cycle collapses at 15.82 ± 0.04 m/s")
-    fig = res.plot()
-    words = check_figure(fig)
-    leg = fig.axes[0].get_legend()
-    assert [t.get_text().split(" (")[0] for t in leg.get_texts()][:3] == ["wheelset 1", "bogie frame 1", "carbody"]
-    assert any("15.82 ± 0.04 m/s (57 km/h)" in w for w in words)
-    assert any(w.startswith("Ramp down") for w in words)
-    # every body's envelope is a line above every trace: no band hides another body
-    lines = fig.axes[0].get_lines()
-    envelopes = [ln for ln in lines if "envelope" in ln.get_label()]
-    assert len(envelopes) == 3 and min(ln.get_zorder() for ln in envelopes) > max(
-        ln.get_zorder() for ln in lines if ln not in envelopes and ln.get_linestyle() == "-")
-    _, top = envelopes[1].get_data()                            # bogie frame 1: 1.3 × 5 mm while it hunts
-    assert np.nanmax(top) == pytest.approx(6.5, rel=1e-3)
-    # the legend sits beside the axes, hiding no data
-    r = fig.canvas.get_renderer()
-    assert not leg.get_window_extent(r).overlaps(fig.axes[0].get_window_extent(r))
-    _close(fig)
-
-
-def test_ramp_figure_titles_the_speeds_reached_and_tells_the_fold_from_the_ramps_jump():
-    """A ramp down planned from 30 to 5 m/s that ended at 16.5 m/s is titled with 16.5; a jump's fold
-    (constant-speed runs) and the ramp's later jump are two labelled marks."""
-    t = np.arange(0.0, 54.0, 0.01)
-    v = 30.0 - 0.25 * t
-    y = 0.005 * np.sin(2 * np.pi * 2.5 * t)
-    run = synthetic.run(t, lateral={"wheelset1": y, "bogie1": 1.3 * y}, speed=v)
-    run.speed_t, run.speed_v = np.array([0.0, 100.0]), np.array([30.0, 5.0])
-    fig = SaddleNodeResult("collapse", 17.2, 0.04, 17.0, ramp=run).plot()
-    assert fig.axes[0].get_title() == "Ramp down at 0.25 m/s² from 30 to 16.5 m/s (planned to 5 m/s; the run ended there)"
-    _close(fig)
-    up = synthetic.run(t, lateral={"wheelset1": y}, speed=40.0 + 0.3 * t)
-    fig = SaddleNodeResult("jump", 52.95, 0.12, 55.94, ramp=up).plot()
-    words = check_figure(fig)
-    assert fig.axes[0].get_title().startswith("Ramp up at 0.3 m/s² from 40 to 56.2 m/s")
-    assert any(w.startswith("fold: the small cycle ends (constant-speed runs): 52.95 ± 0.12 m/s") for w in words)
-    assert "the ramp's trace jumps to the large cycle at 55.94 m/s" in words
-    _close(fig)
-
-
 # --- eigenvalues: damping ratio and frequency of the hunting modes, named by body -------------------------
 WS = dict(mass=1380.0, yaw_inertia=906.0, r0=0.46, b0=0.75, conicity=0.2, f11=1.0e7, f22=1.0e7)
 NAMES = ["wheelset1_y", "wheelset1_yaw", "wheelset1_y_rate", "wheelset1_yaw_rate"]
@@ -221,7 +190,7 @@ def test_eigenvalue_figure():
         return wheelset_matrix(v, **WS, k_y=8.6e5, k_psi=1.78e6)
 
     res = linear_critical_speed(jac, 5.0, 150.0, n_grid=30, min_frequency_hz=0.3, state_names=NAMES)
-    from railhunt.studies.hunting import mode_body
+    from railhunt.vehicle.layout import mode_body
 
     res.dominant_body = mode_body(res.mode, NAMES)
     assert res.status == "ok" and res.dominant_body == "wheelset1"

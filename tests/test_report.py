@@ -357,7 +357,7 @@ def test_impact_stiffness_belongs_to_a_vehicle_with_stops(y25, two_axle):
 
 
 def test_sensitivity_moves_what_the_description_calls_assumptions(y25, two_axle):
-    from railhunt.studies import sensitivity, vehicle_sensitivity as VS
+    from railhunt.studies import vehicle_sensitivity as VS
 
     keys = {k for k, *_ in VS.assumptions(two_axle)}
     assert {"car_mass", "k_lateral", "half_wheelbase"} <= keys
@@ -365,7 +365,7 @@ def test_sensitivity_moves_what_the_description_calls_assumptions(y25, two_axle)
     lo, hi = next((lo, hi) for k, lo, hi, _ in VS.assumptions(two_axle) if k == "car_mass")
     assert (lo, hi) == pytest.approx((9000.0, 11000.0))
     y25_keys = [k for k, *_ in VS.assumptions(y25)]
-    assert y25_keys and set(y25_keys) <= {k for k, *_ in sensitivity.ASSUMPTIONS}
+    assert y25_keys and set(y25_keys) <= {k for k, *_ in VS.Y25_ASSUMPTIONS}
 
 
 def test_chaos_study_runs_on_a_user_vehicle(two_axle):
