@@ -1,8 +1,7 @@
 """Small synthetic result objects for tests of tables and figures (no simulation runs)."""
 import numpy as np
-import xarray as xr
 
-from railhunt.studies.simulate import BODIES, SimulationResult
+from railhunt.studies.simulate import SimulationResult
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.parameters import load_parameters
 from reference.y25_handwritten import carbody_map
@@ -37,18 +36,3 @@ def run(t, lateral=None, speed=25.0, lateral_force=None, vertical_force=25e3, st
                             static_state=np.zeros(states.shape[1]), static_aux=static_aux, params=p, method="rk4",
                             options={"dt": 5e-5}, wall_s=1.0, tmat=carbody_map(p),
                             flange_angle=np.radians(flange_angle_deg))
-
-
-def limit_cycles(speeds, oscillation, offset, frequency_hz, status=None, safety=None):
-    """A LimitCycleResult from per-body oscillation and offset arrays (body → values per speed) [m]."""
-    from railhunt.studies.hunting import LimitCycleResult
-
-    n = len(speeds)
-    osc = np.column_stack([np.asarray(oscillation[b], dtype=float) for b in BODIES])
-    off = np.column_stack([np.asarray(offset[b], dtype=float) for b in BODIES])
-    data = {"amplitude": (("speed", "body"), np.abs(off) + osc), "oscillation": (("speed", "body"), osc),
-            "offset": (("speed", "body"), off), "frequency_hz": ("speed", np.asarray(frequency_hz, dtype=float)),
-            "status": ("speed", status or ["ok"] * n)}
-    for name, values in (safety or {}).items():
-        data[name] = ("speed", np.asarray(values, dtype=float))
-    return LimitCycleResult(xr.Dataset(data, coords={"speed": np.asarray(speeds, dtype=float), "body": list(BODIES)}))

@@ -127,10 +127,9 @@ def test_linear_critical_speeds_agree_without_saturation():
     # (measured rigid 37.3, elastic 39.8 m/s) because the elastic wheel's two tread points are in
     # opposite longitudinal creep already at y = 0 and partly saturated, which lowers the creep
     # stiffness of the linearised motion; with μ = 3 they agree (measured 37.14 and 37.12 m/s).
-    from railhunt.studies.hunting import linear_stability
+    from railhunt.studies.vehicle_hunting import linear_stability
 
-    p = load_parameters().replace(**{"contact.friction_coefficient": 3.0})
-    v = {f: linear_stability(p, model=m, n_grid=30).critical_speed for f, m in _with_mu(3.0).items()}
+    v = {f: linear_stability(m, 2.0, 60.0, n_grid=30).critical_speed for f, m in _with_mu(3.0).items()}
     assert abs(v["elastic"] / v["rigid"] - 1) < 0.01, v
 
 

@@ -298,24 +298,3 @@ def test_parameter_file_errors(tmp_path):
         f.write_text(content)
         with pytest.raises(RailhuntInputError, match=words):
             load_parameters(f)
-
-
-def test_a_ramp_ends_once_its_cycle_has_collapsed(model):
-    # at 10–8 m/s the 5 mm perturbation dies out within a few seconds: the stopper of the
-    # critical-speed ramp ends the run at the first 1 s chunk that is still over its collapse
-    # window (and not before `settle`), keeping what it computed; the collapse speed read off the
-    # cut run is the full run's
-    from railhunt.studies.hunting import COLLAPSE_WINDOW, _collapsed_after, ramp_collapse_speed
-
-    profile = [(0.0, 10.0), (1.0, 10.0), (21.0, 8.0)]
-    full = simulate(model=model, speed=profile, duration=21.0, method="rk4_split", dt=5e-4)
-    cut = simulate(model=model, speed=profile, duration=21.0, method="rk4_split", dt=5e-4, chunk=1.0,
-                   stop_when=_collapsed_after(1.0))
-    assert cut.status == "ok" and "ended at t = " in cut.message and "collapsed" in cut.message
-    assert 1.5 <= cut.t[-1] < 21.0
-    n = cut.t.size
-    assert np.array_equal(cut.states, full.states[:n])       # the same run, cut short
-    y = np.column_stack([full.lateral(f"wheelset{i}") for i in range(1, 5)])
-    still = full.t >= cut.t[-1] - COLLAPSE_WINDOW
-    assert np.all(0.5 * np.ptp(y[still & (full.t <= cut.t[-1])], axis=0) < 1e-4)
-    assert ramp_collapse_speed(cut, 1.0) == ramp_collapse_speed(full, 1.0)
