@@ -9,11 +9,10 @@
 (written atomically; rows already there are skipped, so a killed run resumes). Linear: the
 eigenvalues about the centred equilibrium (``railhunt critical-speed --quick``'s linear part,
 15 speeds from 2 to 60 m/s, then bisection; where the wagon is stable up to 60 m/s, 15 speeds
-from 60 to 150 m/s). Nonlinear: the quick ramp of ``railhunt
-critical-speed --quick``: the flange cycle at 30 m/s ramped down at 0.05 m/s², refined by 20 s
-constant-speed runs and bisection to 0.25 m/s (from a higher start where the wagon started at
-30 m/s does not hunt or derails: the first of 35, 40, 45, 50 m/s that finds a cycle). ``report`` writes the table (markdown, between
-the markers of docs/contact-conformal.md) and the figure docs/contact-conformal.png.
+from 60 to 150 m/s). Nonlinear: the search of ``railhunt critical-speed --quick``
+(:func:`railhunt.studies.vehicle_critical_speeds.critical_speeds`: every cycle met followed down
+from 1.05 × the linear critical speed, its end bisected to 0.25 m/s). ``report`` writes the table
+(markdown, between the markers of docs/contact-conformal.md) and the figure docs/contact-conformal.png.
 """
 from __future__ import annotations
 
@@ -76,39 +75,33 @@ def _params(model: str, gauge_mm: float):
 
 
 def _one(model: str, gauge: float, quantity: str) -> dict:
-    from railhunt.studies.hunting import linear_stability, nonlinear_critical_speed
+    from railhunt.studies import vehicle_critical_speeds as VC
+    from railhunt.studies.vehicle_hunting import linear_stability
     from railhunt.vehicle.wagon import WagonModel
 
     p = _params(model, gauge)
     t0 = time.perf_counter()
     if quantity == "linear":
-        r = linear_stability(p, model=WagonModel(p), n_grid=15)
+        r = linear_stability(WagonModel(p), 2.0, 60.0, n_grid=15)
         if r.status == "stable":      # no instability up to 60 m/s: search on, 60-150 m/s, 15 speeds
-            r2 = linear_stability(p, model=WagonModel(p), v_lo=60.0, v_hi=150.0, n_grid=15)
+            r2 = linear_stability(WagonModel(p), 60.0, 150.0, n_grid=15)
             r2.message = f"{r2.message} (searched 60-150 m/s: {r.message})"
             r = r2
         v, u, status, msg = r.critical_speed, math.nan, r.status, r.message
     else:
-        # from 30 m/s (railhunt critical-speed's ramp); on a wide gauge the wagon started there may not
-        # hunt at all, and one started higher may derail on the way into the cycle: then from 35, 40,
-        # 45, 50 m/s, the first start whose ramp finds a cycle
-        for start in START_SPEEDS:
-            r = nonlinear_critical_speed(model=WagonModel(p), start_speed=start, rate=0.05, refine_tol=0.25,
-                                         refine_duration=20.0)
-            if not _retry(r.message):
-                break
-        v, u, status, msg = r.speed, r.uncertainty, r.status, r.message
+        r = VC.critical_speeds(WagonModel(p), quick=True, onset=False, second_saddle=False).nonlinear
+        v, u, status, msg = r.critical_speed, r.uncertainty, r.status, r.message
     return dict(tread_model=model, gauge_mm=f"{gauge:.1f}", quantity=quantity, speed_m_s=f"{v:.4f}",
                 uncertainty_m_s=f"{u:.4f}", status=status, message=str(msg).replace("\n", " "),
                 wall_s=f"{time.perf_counter() - t0:.1f}")
 
 
-#: Start speeds of the ramp, tried in turn [m/s].
+#: Start speeds of the ramp that computed the CSV's first nonlinear rows, tried in turn [m/s].
 START_SPEEDS = (30.0, 35.0, 40.0, 45.0, 50.0)
 
 
 def _retry(message: str) -> bool:
-    """The ramp found no cycle (none from its start, or it derailed on the way in): try a higher start."""
+    """A ramp row that found no cycle (none from its start, or it derailed on the way in)."""
     return "failed" in message and ("no limit cycle to start from" in message or "derailed" in message)
 
 
@@ -117,7 +110,7 @@ def _no_cycle(message: str) -> bool:
 
 
 def _done(what):
-    """Keys computed already (a ramp that found no cycle from 30 m/s only is computed again)."""
+    """Keys computed already (a ramp row that found no cycle from 30 m/s only is computed again)."""
     return {(r["tread_model"], float(r["gauge_mm"]), r["quantity"]) for r in _read(what) if not _no_cycle(r["message"])}
 
 

@@ -16,7 +16,8 @@ import time
 
 import numpy as np
 
-from railhunt.studies.hunting import linear_stability, limit_cycles
+from railhunt.studies.speed_sweep import limit_cycles
+from railhunt.studies.vehicle_hunting import linear_stability
 from railhunt.vehicle.parameters import load_parameters
 from railhunt.vehicle.wagon import WagonModel, static_wheel_load, wagon_contact_table
 
@@ -39,12 +40,13 @@ def main(loads):
     for load in loads:
         p = base.replace(**{"contact.rigid_spreading_load": float(load)})
         t0 = time.perf_counter()
-        lin = linear_stability(p, model=WagonModel(p), n_grid=30)
+        model = WagonModel(p)
+        lin = linear_stability(model, 2.0, 60.0, n_grid=30)
         print(f"L = {load:g} (approach {lo * load ** (2 / 3):.0f}-{hi * load ** (2 / 3):.0f} um): "
               f"linear {lin.critical_speed:.2f} m/s ({lin.status}), {time.perf_counter() - t0:.0f} s", flush=True)
         for a in (1e-3, 5e-3):
             t0 = time.perf_counter()
-            sw = limit_cycles(speeds, p, perturb_y=a, scheduler="serial")
+            sw = limit_cycles(model, speeds, perturb_y=a, scheduler="serial")
             osc = 1e3 * sw.wheelset_oscillation()
             st = sw.stopped()
             row = ", ".join(f"{v:g}:{'stop' if v in st else f'{o:.2f}'}" for v, o in zip(speeds, osc))

@@ -9,10 +9,14 @@ linearisation at the centred equilibrium are followed over a few speeds. A full 
 search is ``railhunt critical-speed`` (about two minutes); this page takes seconds.
 """
 # %%
-# A run is one call. Lengths in the library are in metres (the command line takes mm).
+# A run is one call on the vehicle's model (``railhunt.load_model()`` is the Y25; a name or a
+# description file gives another vehicle). Lengths in the library are in metres (the command line
+# takes mm).
 import railhunt
+from railhunt.studies.simulate import simulate_vehicle
 
-result = railhunt.simulate(speed=30.0, duration=4.0, perturb_y=0.005, method="rk4_split")
+model = railhunt.load_model()
+result = simulate_vehicle(model, 30.0, 4.0, perturb_y=0.005)
 print(result.status, "-", result.message)
 
 # %%
@@ -26,9 +30,10 @@ fig = result.plot("lateral")
 
 # %%
 # Linear stability: the least-damped hunting eigenvalue between 30 and 45 m/s, dry friction
-# sticking. Its real part crosses zero at the linear critical speed.
-from railhunt.studies.hunting import linear_stability  # noqa: E402
+# sticking, from the Jacobian of the model's own right-hand side. Its real part crosses zero at
+# the linear critical speed.
+from railhunt.studies.vehicle_hunting import linear_stability  # noqa: E402
 
-lin = linear_stability(v_lo=30.0, v_hi=45.0, n_grid=6)
+lin = linear_stability(model, 30.0, 45.0, n_grid=6)
 print(lin.message)
 fig = lin.plot()

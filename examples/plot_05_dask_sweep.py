@@ -16,14 +16,16 @@ script's module.
 # %%
 import tempfile
 
+import railhunt
 from railhunt.dynamics.sweep import local_cluster
-from railhunt.studies.hunting import limit_cycles
+from railhunt.studies.speed_sweep import limit_cycles
 
 SPEEDS = [10.0, 30.0, 40.0]
 if __name__ == "__main__":
+    model = railhunt.load_model()        # the Y25; a name or a description file gives another vehicle
     out = tempfile.mkdtemp(prefix="railhunt-sweep-")
     with local_cluster(n_workers=2) as client:
-        sweep = limit_cycles(SPEEDS, duration=8.0, scheduler=client, out_dir=out)
+        sweep = limit_cycles(model, SPEEDS, duration=8.0, scheduler=client, out_dir=out)
     print(sweep.status, "-", sweep.message)
 
 # %%
@@ -36,7 +38,7 @@ if __name__ == "__main__":
 # %%
 # A second call with the same arguments loads the saved runs instead of computing them.
 if __name__ == "__main__":
-    again = limit_cycles(SPEEDS, duration=8.0, scheduler="serial", out_dir=out)
+    again = limit_cycles(model, SPEEDS, duration=8.0, scheduler="serial", out_dir=out)
     print("recomputed:", again.recomputed)
 
 # %%

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from railhunt.dynamics.chaos import LyapunovResult
-from railhunt.studies.hunting import _params_json, model_from_json
+from railhunt.studies.wagon_chaos import _params_json, model_from_json
 from railhunt.studies.simulate import simulate
 from railhunt.dynamics.spectrum import dominant_frequency
 from railhunt.studies.wagon_chaos import (LYAPUNOV_TOL, ChaosScanResult, MotionResult, _aligned_estimate,

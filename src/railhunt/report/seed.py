@@ -99,7 +99,7 @@ def differences(n: dict) -> str:
     finite = [v is not None and np.isfinite(v) for v in (ncs, up, onset, lin)]
     if all(finite) and up > onset + 2.0:
         # the corrected wagon: from rest straight to the flange cycle; the small tread cycle is born at
-        # the linear critical speed and loses its stability far above (studies/hunting.py)
+        # the linear critical speed and loses its stability far above (studies/vehicle_saddle.py)
         parts.append(f"The first saddle node is at {ncs:.1f} m/s (paper 17). The perturbed wagon goes from rest "
                      f"straight to the flange cycle at {onset:.1f} m/s, where the paper has a small cycle from 20.9 "
                      f"m/s and the jump to the large one at 24.1 m/s. Hypothesis: the paper's jump is this onset for "

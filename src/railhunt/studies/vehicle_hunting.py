@@ -18,6 +18,7 @@ from railhunt.solver import run_cache as RC
 from railhunt.studies import step as S
 from railhunt.studies import vehicle_ensemble as E
 from railhunt.vehicle import kernel as K
+from railhunt.text import body_name, speed_text
 from railhunt.vehicle.layout import mode_body
 from railhunt.vehicle.model import VehicleModel
 
@@ -1150,4 +1151,8 @@ def linear_stability(model: VehicleModel, v_lo: float, v_hi: float, *, n_grid: i
     res.state_kinds = model.state_kinds()
     if res.mode is not None and np.size(res.mode):
         res.dominant_body = mode_body(res.mode, names, res.state_kinds) or ""
+    if res.status == "ok":
+        # named by the body that moves most: the largest component may be a friction state [N]
+        res.message = (f"ok: critical speed {speed_text(res.critical_speed, 2)}, {res.frequency_hz:.2f} Hz, "
+                       f"mode dominated by {body_name(res.dominant_body) if res.dominant_body else 'no body'}")
     return res
