@@ -21,8 +21,8 @@ def model():
 
 
 class _Run:
-    """What the study reads of a VehicleRun: at rest, on the flange (6 mm) from ``flange`` [m/s], or
-    stopped (a wheel unloaded, a derailment) from ``stop`` [m/s]."""
+    """What the study reads of a VehicleRun: at rest, on the flange (6 mm after the first sample) from
+    ``flange`` [m/s], or stopped (a wheel unloaded, a derailment) from ``stop`` [m/s]."""
 
     def __init__(self, model, speed, duration, flange=math.inf, stop=math.inf):
         self.t = np.linspace(0.0, duration, 11)
@@ -30,7 +30,7 @@ class _Run:
         self.status, self.message = ("stopped", "stopped: wheelset1 beyond its table") if speed >= stop else ("ok", "ok")
         if speed >= flange:
             for w in model.description.wheelsets:
-                self.states[:, model.index(f"{w.name}_y")] = 6e-3
+                self.states[1:, model.index(f"{w.name}_y")] = 6e-3
 
 
 def _stub(monkeypatch, **where):
@@ -104,3 +104,33 @@ def test_the_small_cycle_of_the_corrected_wagon_ends_above_the_linear_critical_s
     assert all(y < 0.5e-3 for v, y in res.walk if v < res.speed) and res.walk[-1][1] >= onset
     # every run that escaped to the flange did so above the fold
     assert len(res.escapes) >= 3 and min(res.escapes) > res.speed - res.uncertainty
+
+
+def _onset(model, speed, y):
+    """An onset study whose start rests at ``speed`` − 0.1 and hunts at ``speed`` with every wheelset's
+    max |y| = ``y`` [m] (its end state moved as much)."""
+    from railhunt.studies.vehicle_hunting import CycleTrial, leading_bodies
+    from railhunt.studies.vehicle_onset import HuntingOnset
+
+    x = model.static_equilibrium(speed=speed)
+    for w in model.description.wheelsets:
+        x[model.index(f"{w.name}_y")] = y
+    names = leading_bodies(model)
+    hunts = CycleTrial(speed, "cycle", np.full(len(names), y), y, 1.0, 3.0, 25.0, x)
+    rests = CycleTrial(speed - 0.1, "rest", np.zeros(len(names)), 0.0, 0.5, math.nan, 25.0, x)
+    return HuntingOnset(model.name, speed - 0.05, 0.05, (speed - 0.1, speed), [rests, hunts], "5 mm")
+
+
+def test_a_start_that_hunts_below_the_flange_is_walked_up_from_its_small_cycle(model, monkeypatch):
+    """The seed's picture (§4.1): the 5 mm start hunts on a small cycle from 20.9 m/s and jumps to the
+    large one at 24.1 m/s. Where the onset's start hunts below the flange, the jump is searched from
+    that cycle (walked up from the onset, not from the linear critical speed); where it reaches the
+    flange at once (the corrected Y25 from 26 m/s), there is no small cycle to start from."""
+    assert U.small_cycle_start(model, _onset(model, 26.0, 6.3e-3)) is None
+    start = U.small_cycle_start(model, _onset(model, 21.0, 0.5e-3))
+    assert start is not None and start[0] == 21.0 and "5 mm" in start[2]
+    speeds = _stub(monkeypatch, flange=24.0)
+    r = U.second_saddle_node(model, 39.69, start=start, duration=1.0, escape_duration=2.0, tol=0.1)
+    assert speeds[0] == 21.5 and r.walk[0] == (21.0, pytest.approx(0.5e-3)) and r.jump_speed == 24.0
+    assert r.status == "ok" and 23.5 < r.bracket[0] < r.bracket[1] <= 24.0, r.message
+    assert "hunts on at 21.00 m/s" in r.message

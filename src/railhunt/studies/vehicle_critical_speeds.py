@@ -132,13 +132,14 @@ def _threads(threads) -> int:
     return max(1, int(threads if threads is not None else min(2, os.cpu_count() or 1)))
 
 
-def _second_saddle(model, lin, quick, dt, say):
-    """(the second saddle node, its wall time [s]) of :func:`critical_speeds`."""
+def _second_saddle(model, lin, quick, dt, say, start=None):
+    """(the second saddle node, its wall time [s]) of :func:`critical_speeds` (from the small cycle
+    ``start``, :func:`railhunt.studies.vehicle_saddle.small_cycle_start`, if given)."""
     from railhunt.studies.vehicle_saddle import second_saddle_node
 
     t0 = time.perf_counter()
     r = second_saddle_node(model, float(lin.critical_speed), escape_duration=60.0 if quick else 120.0,
-                           tol=0.25 if quick else 0.1, dt=dt, progress=say)
+                           tol=0.25 if quick else 0.1, dt=dt, start=start, progress=say)
     return r, time.perf_counter() - t0
 
 
@@ -156,9 +157,11 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
     (:func:`railhunt.studies.vehicle_onset.hunting_onset` from the bottom of the nonlinear critical
     speed's bracket up to the linear critical speed or the lowest sustained cycle, whichever is
     higher; 2 m/s scan and 0.1 m/s bisection, 4 m/s and 0.25 m/s with ``quick``); with
-    ``second_saddle``, where the small cycle born at the linear critical speed ends
+    ``second_saddle``, where the small cycle ends and the vehicle jumps to its flange
     (:func:`railhunt.studies.vehicle_saddle.second_saddle_node`; escape runs of 120 s, 60 s with
-    ``quick``).
+    ``quick``): the small cycle the onset's start hunts on, if it stays below the flange
+    (:func:`~railhunt.studies.vehicle_saddle.small_cycle_start`), else the one born at the linear
+    critical speed.
 
     status "warning" where the result contradicts itself (:func:`result_checks`) or the fold and
     the nonlinear critical speed differ by more than half its bracket plus :data:`FOLD_TOL`.
@@ -264,14 +267,23 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
         begin("second saddle node")
         done("second saddle node")
     else:
+        from railhunt.studies.vehicle_saddle import small_cycle_start
+
         begin("second saddle node")
-        if saddle is None:
-            res.upper, _ = _second_saddle(model, lin, quick, dt, say)
-            done("second saddle node")
-        else:       # its own time, from when it began beside the other stages
+        # where the onset's start hunts on a small cycle below the flange, that cycle is walked up to
+        # its jump; where it goes from rest straight to the flange, the one born at the Hopf point
+        # (computed beside the other stages where a thread was free)
+        start = small_cycle_start(model, res.onset)
+        if saddle is not None and start is None:       # its own time, from when it began beside the others
             res.upper, stages["second saddle node"] = saddle.result()
             clock["t"] = time.perf_counter()
             res.concurrent = ["second saddle node"]
+        else:
+            if saddle is not None:
+                saddle.result()         # the Hopf point's cycle: not the one the start hunts on
+                clock["t"] = time.perf_counter()
+            res.upper, _ = _second_saddle(model, lin, quick, dt, say, start)
+            done("second saddle node")
         if res.upper.status not in ("ok", "none"):
             notes.append(f"second saddle node: {res.upper.message}")
     bad = nl.status != "ok" or notes

@@ -26,7 +26,7 @@ import numpy as np
 
 from railhunt.dynamics.ramp import escape_resolution
 from railhunt.studies import step as S
-from railhunt.studies.vehicle_hunting import DEFAULT_DT, run
+from railhunt.studies.vehicle_hunting import DEFAULT_DT, leading_bodies, run
 from railhunt.vehicle.model import VehicleModel
 
 #: A wheelset is on its flange where the contact angle of its table exceeds this [rad]: S1002 on
@@ -100,6 +100,30 @@ class SecondSaddleNode:
                           | {"vehicle": self.vehicle})
 
 
+def small_cycle_start(model: VehicleModel, onset) -> tuple | None:
+    """Where a perturbed start hunts on a small cycle below the flange, from the runs of an onset
+    study (:class:`railhunt.studies.vehicle_onset.HuntingOnset`): (speed [m/s], state, words) of its
+    lowest hunting run if that one's wheelsets stay below :func:`flange_reach` (the seed §4.1: a
+    5 mm start hunts on a small cycle from 20.9 m/s and jumps to the large one at 24.1 m/s); None
+    where it reaches the flange or stops there (the start goes from rest straight to the large
+    cycle, as the corrected Y25's does from 26 m/s), or nothing hunts."""
+    if onset is None or not np.isfinite(onset.bracket[1]):
+        return None
+    hi = [tr for tr in onset.trials if tr.speed == onset.bracket[1] and tr.sustained and tr.state is not None]
+    reach = flange_reach(model) if hi else None
+    if reach is None:
+        return None
+    tr = hi[0]
+    cols = [model.index(f"{w.name}_y") for w in model.description.wheelsets]
+    # the reported amplitudes (max |y| over the last window, the onset's names) and the end state
+    ws = {f"{w.name}_y" for w in model.description.wheelsets}
+    amps = [float(a) for n, a in zip(leading_bodies(model), tr.amplitudes) if n in ws]
+    y = max(amps + [float(np.max(np.abs(tr.state[cols])))])
+    if not y < reach:
+        return None
+    return float(tr.speed), tr.state.copy(), f"the start {onset.start} hunts on"
+
+
 def _max_wheelset_y(model, r) -> float:
     cols = [model.index(f"{w.name}_y") for w in model.description.wheelsets]
     return float(np.max(np.abs(r.states[:, cols]))) if r.status == "ok" else math.inf
@@ -108,7 +132,7 @@ def _max_wheelset_y(model, r) -> float:
 def second_saddle_node(model: VehicleModel, linear_speed: float, *, v_max: float | None = None,
                        small: float = 1e-4, step: float = WALK_STEP, duration: float = WALK_DURATION,
                        settle: float = WALK_SETTLE, escape_duration: float = 120.0, tol: float = 0.1,
-                       dt: float | None = DEFAULT_DT, progress=None) -> SecondSaddleNode:
+                       dt: float | None = DEFAULT_DT, start=None, progress=None) -> SecondSaddleNode:
     """The second saddle node of ``model`` above its linear critical speed ``linear_speed`` [m/s].
 
     Parameters
@@ -125,28 +149,42 @@ def second_saddle_node(model: VehicleModel, linear_speed: float, *, v_max: float
         Longest escape run [s]; width of the bisection [m/s].
     dt : float, optional
         Fixed step of every run [s] (default automatic).
+    start : (float, ndarray, str), optional
+        (speed [m/s], state, words) of a small cycle to walk up from instead of the small start at
+        ``linear_speed`` + 1 m/s: where a perturbed start hunts below the flange (the seed's
+        picture, :func:`small_cycle_start`; the Y25's corrected wagon goes from rest straight to
+        the flange instead).
     progress : callable, optional
         ``progress(label)``.
     """
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
-    v_max = 1.5 * linear_speed if v_max is None and np.isfinite(linear_speed) else v_max
+    if v_max is None:
+        v_max = (1.5 * linear_speed if np.isfinite(linear_speed) else
+                 1.5 * float(start[0]) if start is not None else None)
     res = SecondSaddleNode(model.name, math.nan, math.nan, math.nan, status="none")
     onset = flange_reach(model)
-    if not np.isfinite(linear_speed) or not linear_speed + 1.0 < v_max:
+    if start is None and (not np.isfinite(linear_speed) or not linear_speed + 1.0 < v_max):
         res.message = (f"none: the centred motion is stable up to {v_max:g} m/s, so no small cycle is born below it"
                        if np.isfinite(v_max or math.nan) else "none: no linear critical speed")
         return res
     if onset is None:
         res.message = "none: no contact table has a flange (no large cycle to jump to)"
         return res
-    v0 = linear_speed + 1.0
-    pert = {f"{w.name}_y": small for w in model.description.wheelsets}
-    say(f"second saddle node: the small start at {v0:.2f} m/s")
-    r = run(model, v0, settle, perturbation=pert, dt=dt)
-    walk, states = [(v0, _max_wheelset_y(model, r))], [(v0, r.states[-1].copy())]
-    what = (f"the small cycle born at the linear critical speed {linear_speed:.2f} m/s ({1e3 * small:g} mm start at "
-            f"{v0:.2f} m/s, walked up by {step:g} m/s every {duration:g} s)")
+    if start is None:
+        v0 = linear_speed + 1.0
+        pert = {f"{w.name}_y": small for w in model.description.wheelsets}
+        say(f"second saddle node: the small start at {v0:.2f} m/s")
+        r = run(model, v0, settle, perturbation=pert, dt=dt)
+        walk, states = [(v0, _max_wheelset_y(model, r))], [(v0, r.states[-1].copy())]
+        what = (f"the small cycle born at the linear critical speed {linear_speed:.2f} m/s ({1e3 * small:g} mm start "
+                f"at {v0:.2f} m/s, walked up by {step:g} m/s every {duration:g} s)")
+    else:
+        v0, x = float(start[0]), np.asarray(start[1], dtype=float)
+        cols = [model.index(f"{w.name}_y") for w in model.description.wheelsets]
+        walk, states = [(v0, float(np.max(np.abs(x[cols]))))], [(v0, x.copy())]
+        what = (f"the small cycle {start[2] if len(start) > 2 else 'given'} at {v0:.2f} m/s (walked up by {step:g} m/s "
+                f"every {duration:g} s)")
     if walk[0][1] >= onset:
         res.message = (f"none: the {1e3 * small:g} mm start at {v0:.2f} m/s reaches the flange ({1e3 * onset:.2f} mm) "
                        f"at once: no small cycle to follow (the Hopf point is subcritical)")
