@@ -134,3 +134,27 @@ def test_a_start_that_hunts_below_the_flange_is_walked_up_from_its_small_cycle(m
     assert speeds[0] == 21.5 and r.walk[0] == (21.0, pytest.approx(0.5e-3)) and r.jump_speed == 24.0
     assert r.status == "ok" and 23.5 < r.bracket[0] < r.bracket[1] <= 24.0, r.message
     assert "hunts on at 21.00 m/s" in r.message
+
+
+def test_critical_speeds_fall_back_on_the_onset_s_small_cycle(model, monkeypatch):
+    """Where the cycle born at the linear critical speed gives no jump (here it reaches the flange at
+    once: the seed's picture, whose small cycle from 20.9 m/s jumps at 24.1 m/s, below the Hopf
+    point) and the onset's start hunts below the flange, critical_speeds reports that cycle's jump,
+    and says what the Hopf point's gave (the linear and nonlinear searches and the onset are stubbed;
+    the second saddle node is the function above on stubbed runs)."""
+    from railhunt.studies import vehicle_critical_speeds as VC
+    from railhunt.studies import vehicle_hunting as H
+    from railhunt.studies import vehicle_onset as O
+
+    lin = type("Lin", (), {"critical_speed": 30.0, "frequency_hz": 3.0, "dominant_body": "bogie2",
+                           "dominant_state": "wheelset3_y", "status": "ok", "message": "ok"})()
+    nl = H.NonlinearCriticalSpeed(model.name, "ok", "ok", 17.15, (17.1, 17.2), [], [], uncertainty=0.05)
+    monkeypatch.setattr(VC, "linear_stability", lambda *a, **kw: lin)
+    monkeypatch.setattr(VC, "nonlinear_critical_speed", lambda *a, **kw: nl)
+    monkeypatch.setattr(O, "hunting_onset", lambda *a, **kw: _onset(model, 21.0, 0.5e-3))
+    # on the flange from 24 m/s; the Hopf point's small start at 31 m/s is there at once
+    _stub(monkeypatch, flange=24.0)
+    res = VC.critical_speeds(model, quick=True, threads=1)
+    assert res.upper.status == "ok" and res.upper.jump_speed == 24.0 and res.upper.walk[0][0] == 21.0
+    assert "the cycle born at the linear critical speed: none" in res.upper.message and "at once" in res.upper.message
+    assert res.summary()["saddle_node_upper_m_s"] == pytest.approx(res.upper.speed) and 23.5 < res.upper.speed <= 24.0

@@ -159,9 +159,9 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
     higher; 2 m/s scan and 0.1 m/s bisection, 4 m/s and 0.25 m/s with ``quick``); with
     ``second_saddle``, where the small cycle ends and the vehicle jumps to its flange
     (:func:`railhunt.studies.vehicle_saddle.second_saddle_node`; escape runs of 120 s, 60 s with
-    ``quick``): the small cycle the onset's start hunts on, if it stays below the flange
-    (:func:`~railhunt.studies.vehicle_saddle.small_cycle_start`), else the one born at the linear
-    critical speed.
+    ``quick``) of the small cycle born at the linear critical speed; where that gives no jump
+    ("none") and the onset's start hunts on a small cycle below the flange
+    (:func:`~railhunt.studies.vehicle_saddle.small_cycle_start`), that cycle's.
 
     status "warning" where the result contradicts itself (:func:`result_checks`) or the fold and
     the nonlinear critical speed differ by more than half its bracket plus :data:`FOLD_TOL`.
@@ -270,20 +270,22 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
         from railhunt.studies.vehicle_saddle import small_cycle_start
 
         begin("second saddle node")
-        # where the onset's start hunts on a small cycle below the flange, that cycle is walked up to
-        # its jump; where it goes from rest straight to the flange, the one born at the Hopf point
-        # (computed beside the other stages where a thread was free)
-        start = small_cycle_start(model, res.onset)
-        if saddle is not None and start is None:       # its own time, from when it began beside the others
+        if saddle is None:
+            res.upper, _ = _second_saddle(model, lin, quick, dt, say)
+            done("second saddle node")
+        else:       # its own time, from when it began beside the other stages
             res.upper, stages["second saddle node"] = saddle.result()
             clock["t"] = time.perf_counter()
             res.concurrent = ["second saddle node"]
-        else:
-            if saddle is not None:
-                saddle.result()         # the Hopf point's cycle: not the one the start hunts on
-                clock["t"] = time.perf_counter()
-            res.upper, _ = _second_saddle(model, lin, quick, dt, say, start)
-            done("second saddle node")
+        start = small_cycle_start(model, res.onset) if res.upper.status == "none" else None
+        if start is not None:
+            # no jump of the cycle born at the Hopf point, but the onset's start hunts on a small cycle
+            # below the flange (the seed's picture, §4.1): that cycle is walked up to its jump
+            hopf = res.upper
+            res.upper, wall = _second_saddle(model, lin, quick, dt, say, start)
+            res.upper.message += f" (the cycle born at the linear critical speed: {hopf.message})"
+            stages["second saddle node"] += wall
+            clock["t"] = time.perf_counter()
         if res.upper.status not in ("ok", "none"):
             notes.append(f"second saddle node: {res.upper.message}")
     bad = nl.status != "ok" or notes
