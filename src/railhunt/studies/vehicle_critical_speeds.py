@@ -63,8 +63,7 @@ class VehicleCriticalSpeeds:
     concurrent: list = field(default_factory=list)       # stages run in a thread beside the others
 
     def summary(self) -> dict:
-        """The numbers, with the key names of the Y25's ``critical_speed.json``
-        (:meth:`railhunt.studies.hunting.CriticalSpeedResult.summary`) for the same quantities."""
+        """The numbers of ``critical_speed.json``, the same keys for every vehicle."""
         def num(v):
             return float(v) if v is not None and np.isfinite(v) else None
 
@@ -133,13 +132,14 @@ def _threads(threads) -> int:
     return max(1, int(threads if threads is not None else min(2, os.cpu_count() or 1)))
 
 
-def _second_saddle(model, lin, quick, dt, say):
-    """(the second saddle node, its wall time [s]) of :func:`critical_speeds`."""
+def _second_saddle(model, lin, quick, dt, say, start=None):
+    """(the second saddle node, its wall time [s]) of :func:`critical_speeds` (from the small cycle
+    ``start``, :func:`railhunt.studies.vehicle_saddle.small_cycle_start`, if given)."""
     from railhunt.studies.vehicle_saddle import second_saddle_node
 
     t0 = time.perf_counter()
     r = second_saddle_node(model, float(lin.critical_speed), escape_duration=60.0 if quick else 120.0,
-                           tol=0.25 if quick else 0.1, dt=dt, progress=say)
+                           tol=0.25 if quick else 0.1, dt=dt, start=start, progress=say)
     return r, time.perf_counter() - t0
 
 
@@ -157,9 +157,11 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
     (:func:`railhunt.studies.vehicle_onset.hunting_onset` from the bottom of the nonlinear critical
     speed's bracket up to the linear critical speed or the lowest sustained cycle, whichever is
     higher; 2 m/s scan and 0.1 m/s bisection, 4 m/s and 0.25 m/s with ``quick``); with
-    ``second_saddle``, where the small cycle born at the linear critical speed ends
+    ``second_saddle``, where the small cycle ends and the vehicle jumps to its flange
     (:func:`railhunt.studies.vehicle_saddle.second_saddle_node`; escape runs of 120 s, 60 s with
-    ``quick``).
+    ``quick``) of the small cycle born at the linear critical speed; where that gives no jump
+    ("none") and the onset's start hunts on a small cycle below the flange
+    (:func:`~railhunt.studies.vehicle_saddle.small_cycle_start`), that cycle's.
 
     status "warning" where the result contradicts itself (:func:`result_checks`) or the fold and
     the nonlinear critical speed differ by more than half its bracket plus :data:`FOLD_TOL`.
@@ -265,6 +267,8 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
         begin("second saddle node")
         done("second saddle node")
     else:
+        from railhunt.studies.vehicle_saddle import small_cycle_start
+
         begin("second saddle node")
         if saddle is None:
             res.upper, _ = _second_saddle(model, lin, quick, dt, say)
@@ -273,6 +277,15 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
             res.upper, stages["second saddle node"] = saddle.result()
             clock["t"] = time.perf_counter()
             res.concurrent = ["second saddle node"]
+        start = small_cycle_start(model, res.onset) if res.upper.status == "none" else None
+        if start is not None:
+            # no jump of the cycle born at the Hopf point, but the onset's start hunts on a small cycle
+            # below the flange (the seed's picture, §4.1): that cycle is walked up to its jump
+            hopf = res.upper
+            res.upper, wall = _second_saddle(model, lin, quick, dt, say, start)
+            res.upper.message += f" (the cycle born at the linear critical speed: {hopf.message})"
+            stages["second saddle node"] += wall
+            clock["t"] = time.perf_counter()
         if res.upper.status not in ("ok", "none"):
             notes.append(f"second saddle node: {res.upper.message}")
     bad = nl.status != "ok" or notes
