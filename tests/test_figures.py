@@ -17,7 +17,7 @@ from railhunt.plots import chaos as plots_chaos, hunting as plots_hunting, vehic
 from railhunt.dynamics.linear import linear_critical_speed  # noqa: E402
 from railhunt.studies.simulate import BODIES  # noqa: E402
 from railhunt.dynamics.systems import wheelset_matrix  # noqa: E402
-from railhunt.studies.wagon_chaos import ChaosScanResult, DivergenceResult  # noqa: E402
+from railhunt.studies.vehicle_chaos import ChaosScanResult, DivergenceResult  # noqa: E402
 from railhunt.report.tables import sweep_table  # noqa: E402
 from railhunt.text import body_name  # noqa: E402
 import synthetic  # noqa: E402

@@ -181,7 +181,7 @@ def run30_rk4(model):
 #: integrator checks per contact formulation: (formulation, speed [m/s], trajectory bound [m]).
 #: Rigid at 25 m/s hunts below flange contact (it stops where a wheel meets the flange at speed);
 #: elastic at 40 m/s hunts in flange contact, periodically (at 30 m/s its flange impacts make the
-#: motion chaotic, test_wagon_chaos, where trajectories of different integrators part). With the
+#: motion chaotic, test_chaos, where trajectories of different integrators part). With the
 #: impacts the phase of the trajectories drifts more, so their bound is looser; the amplitudes
 #: must agree within 1 % for both (issue 3, issue 7).
 INTEGRATOR_CASES = [("rigid", 25.0, 1e-4), ("elastic", 40.0, 1e-3)]

@@ -1,4 +1,4 @@
-"""Figures of the wagon's chaos analysis (:mod:`railhunt.studies.wagon_chaos`); only this layer draws.
+"""Figures of a vehicle's chaos analysis (:mod:`railhunt.studies.vehicle_chaos`); only this layer draws.
 
 Every function takes a result object and returns a :class:`matplotlib.figure.Figure` on the
 non-interactive Agg canvas; saving is the caller's (``railhunt.plots.vehicle.save_figure``).
@@ -75,9 +75,10 @@ def plot_motion(result, last: float = 5.0):
     return fig
 
 
-def plot_chaos_scan(result, coordinate: str | None = None, section: str = "wheelset1_y_rate"):
+def plot_chaos_scan(result, coordinate: str | None = None, section: str | None = None):
     """Poincaré values of a coordinate versus speed coloured by class (a bifurcation-like diagram),
-    and the largest Lyapunov exponent versus speed, labelled in words."""
+    and the largest Lyapunov exponent versus speed, labelled in words (``section``: default the
+    result's section state)."""
     fig = _figure(figsize=(9, 6), layout="constrained")
     ax, ax_l = fig.subplots(2, 1, sharex=True, height_ratios=(2, 1))
     v = result.speeds
@@ -95,7 +96,7 @@ def plot_chaos_scan(result, coordinate: str | None = None, section: str = "wheel
     ax.set_ylabel(f"{state_words(coordinate or result.coordinate)}\nwhere the section is crossed [mm]")
     legend(ax, title="class of motion", title_fontsize=MIN_FONT, markerscale=3,
               loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax.set_title(f"Poincaré section: {state_words(section)} through zero", fontsize="small")
+    ax.set_title(f"Poincaré section: {state_words(section or result.section)} through zero", fontsize="small")
     add_kmh_axis(ax)
     lam = result.lyapunov_exponents
     se = np.asarray(result.dataset["lyapunov_standard_error"].values, dtype=float)
@@ -106,7 +107,7 @@ def plot_chaos_scan(result, coordinate: str | None = None, section: str = "wheel
     ax_l.set_xlabel("speed [m/s]")
     ax_l.set_ylabel("largest Lyapunov\nexponent [1/s]")
     ax_l.set_title("finite-size estimate; about zero: periodic, clearly positive: chaotic", fontsize="small")
-    fig.suptitle("Class of motion of the wagon versus speed", fontsize=10)
+    fig.suptitle("Class of motion of the vehicle versus speed", fontsize=10)
     return fig
 
 
