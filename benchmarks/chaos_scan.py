@@ -2,12 +2,15 @@
 elastic part of the normal force): the class of the Y25's motion and its largest Lyapunov exponent
 at each speed, with the exponent's convergence in the error-control tolerance where it says chaos.
 
-The motion is the report's: RK4 at 5e-5 s from the 5 mm perturbation, 30 s, 15 s transient; the
-exponent is Benettin's with both trajectories error-controlled (Dormand–Prince, rtol 1e-8 by
-default, renormalised every 10 ms; :func:`railhunt.studies.vehicle_chaos.motion_at_speed` on the
-Y25 of :func:`railhunt.load_model`, ``method="rk4"``: the seed's integrator). Where
-the class is chaotic or quasi-periodic, the exponent is computed again at rtol 1e-9: an exponent
-that is the model's, not the step's, agrees within the standard errors.
+The motion is the seed's integrator (RK4 at 5e-5 s on everything, friction states with their rates;
+``--method rk4_split``: the report's split scheme at the same step) from the 5 mm perturbation, 30
+s, 15 s transient; the exponent is Benettin's with both trajectories error-controlled
+(Dormand–Prince, rtol 1e-8 by default, renormalised every 10 ms;
+:func:`railhunt.studies.vehicle_chaos.motion_at_speed` on the Y25 of :func:`railhunt.load_model`).
+Where the class is chaotic or quasi-periodic, the exponent is computed again at rtol 1e-9: an
+exponent that is the model's, not the tolerance's, agrees within the standard errors
+(``check_rtol`` of :func:`~railhunt.studies.vehicle_chaos.motion_at_speed`: the same run, the
+Lyapunov run repeated from the same start).
 
 Usage: python benchmarks/chaos_scan.py [--speeds 28:57:1] [--method rk4] [--out docs/validation/chaos_scan.json]
 (one core: about a minute per speed and tolerance, idle). Prints a markdown table and writes the
@@ -44,16 +47,15 @@ def main():
     print("|---|---|---|---|---|---|")
     for v in _speeds(a.speeds):
         t0 = time.perf_counter()
-        m = motion_at_speed(model, float(v), **kw)
+        m = motion_at_speed(model, float(v), check_rtol=a.check_rtol, **kw)
         row = {"speed_m_s": float(v), "label": m.label, "status": m.status,
                "lyapunov_per_s": m.lyapunov_exponent, "lyapunov_se_per_s": m.lyapunov_standard_error,
                "crossings": int(m.section_times.size),
                "distinct_points": int(m.classification.n_distinct) if m.classification is not None
                and hasattr(m.classification, "n_distinct") else None, "message": m.message}
-        if m.label in ("chaotic", "quasi-periodic", "uncertain"):
-            c = motion_at_speed(model, float(v), lyapunov_rtol=a.check_rtol, **kw)
-            row.update(check_rtol=a.check_rtol, check_label=c.label, check_lyapunov_per_s=c.lyapunov_exponent,
-                       check_lyapunov_se_per_s=c.lyapunov_standard_error)
+        if m.check_label:           # chaotic, quasi-periodic or uncertain: the exponent again at --check-rtol
+            row.update(check_rtol=a.check_rtol, check_label=m.check_label, check_lyapunov_per_s=m.check_lyapunov_exponent,
+                       check_lyapunov_se_per_s=m.check_lyapunov_standard_error)
         row["wall_s"] = time.perf_counter() - t0
         rows.append(row)
         chk = (f"{row['check_lyapunov_per_s']:.3f} ± {row['check_lyapunov_se_per_s']:.3f}"

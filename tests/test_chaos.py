@@ -19,7 +19,7 @@ from railhunt.errors import RailhuntInputError
 from railhunt.studies import vehicle_hunting as H
 from railhunt.studies.vehicle_chaos import (LYAPUNOV_TOL, MOTION_DT, ChaosScanResult, MotionResult,
                                             _aligned_estimate, chaos_scan, divergence_speed, motion_at_speed,
-                                            recorded_states)
+                                            motion_dataset, recorded_states)
 
 TINY = dict(duration=3.0, transient=1.0, lyapunov_time=0.5, lyapunov_align=0.2, dt=MOTION_DT)
 SEED = dict(method="rk4", dt=MOTION_DT)
@@ -47,7 +47,7 @@ def cycle_state(model):
 def motion40(model, cycle_state):
     # 4 s of transient: the split scheme's cycle differs from RK4's by ~1 % (docs/equations.md §N2)
     return motion_at_speed(model, 40.0, x0=cycle_state, duration=8.0, transient=4.0, lyapunov_time=5.0,
-                           lyapunov_align=1.0, **SEED)
+                           lyapunov_align=1.0, check_rtol=1e-9, **SEED)
 
 
 def test_stationary_at_10_m_s(model):
@@ -120,6 +120,22 @@ def test_rk4_exponent_with_the_hunt_crossley_contact(model):
         assert m.label == "periodic", m.message
 
 
+def test_exponent_repeated_at_a_tighter_tolerance(model, cycle_state):
+    # check_rtol repeats the error-controlled Lyapunov run from the same start at rtol 1e-9 where the
+    # class is not periodic (forced here: point_tol = 0 makes every section point distinct). On the
+    # 40 m/s cycle both estimates are 0 within their errors and agree with each other: converged in
+    # the tolerance. A periodic class is not repeated (test_motion_result_outputs).
+    kw = dict(x0=cycle_state, duration=3.0, transient=1.0, lyapunov_time=4.0, lyapunov_align=1.0,
+              check_rtol=1e-9, **SEED)
+    r = motion_at_speed(model, 40.0, point_tol=0.0, **kw)
+    assert r.label in ("quasi-periodic", "uncertain"), r.message
+    assert r.options["check_rtol"] == 1e-9 and r.check_label == r.label, r.message
+    assert math.isfinite(r.check_lyapunov_exponent) and r.lyapunov_converged is True, r.message
+    assert abs(r.check_lyapunov_exponent) < max(LYAPUNOV_TOL, 3 * r.check_lyapunov_standard_error), r.message
+    assert "at rtol 1e-09" in r.message and "not converged" not in r.message
+    assert float(motion_dataset(r)["check_lyapunov_exponent"]) == r.check_lyapunov_exponent
+
+
 def test_motion_result_outputs(motion40):
     ds = motion40.to_xarray()
     assert ds.attrs["label"] == motion40.label
@@ -127,6 +143,9 @@ def test_motion_result_outputs(motion40):
     assert list(ds["coordinate"].values) == ["wheelset1_y", "bogie2_y"]
     assert ds["lyapunov_running"].attrs["units"] == "1/s"
     assert motion40.options["method"] == "rk4" and motion40.options["run_dt"] == MOTION_DT
+    # periodic: the Lyapunov run is not repeated at check_rtol
+    assert motion40.check_label == "" and motion40.lyapunov_converged is None and "check_rtol" not in motion40.options
+    assert "check_label" not in ds.attrs and math.isnan(float(motion_dataset(motion40)["check_lyapunov_exponent"]))
     fig = motion40.plot()
     assert len(fig.axes) == 3
 

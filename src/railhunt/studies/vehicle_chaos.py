@@ -257,6 +257,11 @@ class MotionResult:
     options : dict
     status, message : str
         ``status`` is "ok", or the run's stop status ("derailed", "wheel_unloaded", "diverged").
+    check_label, check_lyapunov_exponent, check_lyapunov_standard_error : str, float, float
+        With ``check_rtol``: the class and the exponent ± its error [1/s] of the Lyapunov run
+        repeated at that tolerance ("" and NaN where it was not repeated).
+    lyapunov_converged : bool or None
+        Whether the two estimates agree within 3 combined standard errors (None: not checked).
     """
 
     speed: float
@@ -276,6 +281,10 @@ class MotionResult:
     wall_s: float = 0.0
     status: str = "ok"
     message: str = ""
+    check_label: str = ""
+    check_lyapunov_exponent: float = math.nan
+    check_lyapunov_standard_error: float = math.nan
+    lyapunov_converged: bool | None = None
 
     def to_xarray(self):
         """Time series, section points and the running Lyapunov estimate as an xarray.Dataset."""
@@ -297,6 +306,10 @@ class MotionResult:
                         amplitude_m=self.amplitude, frequency_hz=self.frequency_hz, status=self.status,
                         message=self.message, wall_s=self.wall_s,
                         options=str({k: v for k, v in self.options.items()}))
+        if self.check_label:
+            ds.attrs.update(check_label=self.check_label, check_lyapunov_exponent_per_s=self.check_lyapunov_exponent,
+                            check_lyapunov_standard_error_per_s=self.check_lyapunov_standard_error,
+                            lyapunov_converged=int(bool(self.lyapunov_converged)))
         return ds
 
     def plot(self, **kwargs):
@@ -368,7 +381,7 @@ def motion_at_speed(model, speed: float, *, duration: float = 30.0, transient: f
                     d0: float = LYAPUNOV_D0, lyapunov_method: str = "dopri5", lyapunov_rtol: float = LYAPUNOV_RTOL,
                     lyapunov_interval: float = LYAPUNOV_INTERVAL, renormalise_every: int = LYAPUNOV_RENORMALISE,
                     amplitude_tol: float = HUNTING_THRESHOLD, lyapunov_tol: float = LYAPUNOV_TOL,
-                    point_tol: float = 1e-3, x0=None) -> MotionResult:
+                    point_tol: float = 1e-3, check_rtol: float | None = None, x0=None) -> MotionResult:
     """Classify the motion of ``model`` at a constant speed (seed §4.2).
 
     Parameters
@@ -420,6 +433,10 @@ def motion_at_speed(model, speed: float, *, duration: float = 30.0, transient: f
         Threshold of "chaotic" [1/s] (see :data:`LYAPUNOV_TOL`).
     point_tol : float
         Section points closer than point_tol·amplitude are one [-].
+    check_rtol : float, optional
+        Where the class is chaotic, quasi-periodic or uncertain, repeat the "dopri5" Lyapunov run
+        from the same start at this tolerance [-] (e.g. 1e-9): an exponent that is the model's, not
+        the tolerance's, agrees within the standard errors; the message says where it does not.
     x0 : array_like, optional
         Start state (default: the perturbed static equilibrium).
 
@@ -477,10 +494,13 @@ def motion_at_speed(model, speed: float, *, duration: float = 30.0, transient: f
         scale = lyapunov_scale(model)
         t_start = float(r.t[-1])
         direction = _start_direction(x_start, args, scale, t_start)
+        def controlled(rtol):
+            return lyapunov_dopri5(K.vehicle_rhs, x_start, args, interval=lyapunov_interval,
+                                   t_total=lyapunov_align + lyapunov_time, t0=t_start, d0=d0, rtol=rtol,
+                                   atol=1e-3 * rtol, scale=scale, direction=direction, check=K.vehicle_check)
+
         if lyapunov_method == "dopri5":
-            lyap = lyapunov_dopri5(K.vehicle_rhs, x_start, args, interval=lyapunov_interval,
-                                   t_total=lyapunov_align + lyapunov_time, t0=t_start, d0=d0, rtol=lyapunov_rtol,
-                                   atol=1e-3 * lyapunov_rtol, scale=scale, direction=direction, check=K.vehicle_check)
+            lyap = controlled(lyapunov_rtol)
         else:
             lyap = lyapunov_rk4(K.vehicle_rhs, x_start, args, dt=MOTION_DT if dt is None else float(dt),
                                 t_total=lyapunov_align + lyapunov_time, t0=t_start, d0=d0,
@@ -489,18 +509,36 @@ def motion_at_speed(model, speed: float, *, duration: float = 30.0, transient: f
             lam, se = _aligned_estimate(lyap, lyapunov_align, 1.0 / freq if freq > 0 else math.nan)
     cls, msg = motion_verdict(speed, amplitude, lyap, lam, se, pts, freq, amplitude_tol=amplitude_tol,
                               lyapunov_tol=lyapunov_tol, point_tol=point_tol)   # stationary: the section alone
+    check = {}
+    if (check_rtol is not None and lyap is not None and lyapunov_method == "dopri5"
+            and cls.label in ("chaotic", "quasi-periodic", "uncertain")):
+        options["check_rtol"] = float(check_rtol)
+        lyap2 = controlled(float(check_rtol))
+        lam2 = se2 = math.nan
+        if lyap2.status == "ok":
+            lam2, se2 = _aligned_estimate(lyap2, lyapunov_align, 1.0 / freq if freq > 0 else math.nan)
+        cls2, _ = motion_verdict(speed, amplitude, lyap2, lam2, se2, pts, freq, amplitude_tol=amplitude_tol,
+                                 lyapunov_tol=lyapunov_tol, point_tol=point_tol)
+        converged = bool(abs(lam - lam2) <= 3 * math.hypot(se, se2))      # False with a NaN
+        check = dict(check_label=cls2.label, check_lyapunov_exponent=lam2, check_lyapunov_standard_error=se2,
+                     lyapunov_converged=converged)
+        msg += (f"; at rtol {check_rtol:g}: {cls2.label}, λ_max = {lam2:.3g} ± {se2:.2g} 1/s"
+                + ("" if converged else f" (λ_max not converged in the tolerance: rtol {lyapunov_rtol:g} and "
+                                        f"{check_rtol:g} differ by more than 3 standard errors)"))
     if r.note:
         msg += f"; {r.note}"
     return MotionResult(speed, cls.label, lam, se, amplitude, freq, sec.times, pts, rec, t_w, series,
                         classification=cls, lyapunov=lyap, options=options, wall_s=time.perf_counter() - wall0,
-                        status="ok", message=msg)
+                        status="ok", message=msg, **check)
 
 
 def motion_dataset(r: MotionResult):
     """A :class:`MotionResult` as one speed of a :class:`ChaosScanResult` dataset: ``label``,
     ``lyapunov_exponent`` [1/s], ``lyapunov_standard_error`` [1/s], ``amplitude`` [m],
     ``frequency_hz``, ``n_points``, ``n_distinct``, ``section_points`` (k, coordinate) [m]
-    (NaN-padded to :data:`MAX_SECTION_POINTS`), ``status``, ``message``, ``wall_s``."""
+    (NaN-padded to :data:`MAX_SECTION_POINTS`), ``status``, ``message``, ``wall_s``, and the
+    ``check_rtol`` repetition's ``check_label``, ``check_lyapunov_exponent`` and
+    ``check_lyapunov_standard_error`` [1/s] ("" and NaN where none)."""
     import xarray as xr
 
     pts = np.full((MAX_SECTION_POINTS, len(r.section_names)), np.nan)
@@ -516,6 +554,10 @@ def motion_dataset(r: MotionResult):
          "n_points": ((), np.int32(r.section_points.shape[0])),
          "n_distinct": ((), np.int32(cls.n_distinct if cls is not None else 0)),
          "wall_s": ((), float(r.wall_s), {"units": "s"}),
+         "check_label": ((), r.check_label),
+         "check_lyapunov_exponent": ((), r.check_lyapunov_exponent,
+                                     {"units": "1/s", "long_name": "largest Lyapunov exponent at check_rtol"}),
+         "check_lyapunov_standard_error": ((), r.check_lyapunov_standard_error, {"units": "1/s"}),
          "section_points": (("k", "coordinate"), pts, {"units": "m", "long_name": "Poincaré section points"})},
         coords={"coordinate": list(r.section_names)})
 
