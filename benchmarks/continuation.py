@@ -9,8 +9,8 @@ Reports, after one warm-up (compilation) where it matters:
 * the Cooperrider car: a branch of ``--points`` orbits down from its cycle at 90 m/s (symmetric
   orbits by the half-period map, the automatic map step 1.25 ms), start included (10 s settling
   simulation and Newton's method);
-* the wagon (Hunt–Crossley contact, which continuation needs): one linearisation (one run of one period per active state, the period and the speed) with 1 and with ``--workers``
-  threads, the start (20 s settling simulation and Newton's method at 30 m/s), and a branch of
+* the Y25 wagon by the same chain (its default Hunt–Crossley contact, which continuation needs): one linearisation (one run of one period per active state, the period and the speed) with 1 and with ``--workers``
+  threads, the start (20 s settling simulation and Newton's method at 29 m/s), and a branch of
   ``--points`` orbits from the large cycle entered at 30 m/s and settled at 20 m/s, down through
   the fold (start included: two 20 s settling runs and Newton's method).
 
@@ -73,14 +73,15 @@ def cooperrider(points, workers):
 
 
 def wagon(points, workers, symmetric=False):
-    from railhunt.studies.wagon_continuation import continuation_wagon, wagon_branch, wagon_start_orbit
+    from railhunt.cli_vehicle import load_model
+    from railhunt.studies.vehicle_continuation import branch_settings, start_orbit, vehicle_branch
 
-    model = continuation_wagon()      # Hunt–Crossley contact
+    model = load_model(None)          # the default Y25: Hunt–Crossley contact
     out = {}
     t = time.perf_counter()
     # 29 m/s: since issue 25 the motion settled at 30 m/s does not repeat well enough for Newton's method
     v_lin = 29.0
-    st = wagon_start_orbit(model, v_lin)
+    st = start_orbit(model, v_lin, branch_settings(model))
     out["start_s"] = time.perf_counter() - t
     out["start"] = st.orbit.message
     sh = st.shooting
@@ -96,8 +97,8 @@ def wagon(points, workers, symmetric=False):
     t = time.perf_counter()
     # the large cycle entered at 30 m/s, carried to 20 m/s, followed down through the fold (the
     # branch from 30 m/s itself turns at a fold near 29.9 m/s: docs/continuation.md)
-    br = wagon_branch(model=model, from_speed=20.0, enter_speed=30.0, to_speed=10.0, max_points=points,
-                      workers=workers, symmetric=symmetric)
+    br = vehicle_branch(model, from_speed=20.0, enter_speed=30.0, to_speed=10.0, max_points=points,
+                        workers=workers, symmetric=symmetric)
     wall = time.perf_counter() - t
     out["branch"] = dict(wall_s=wall, points=len(br.points), continuation_s=br.wall_s,
                          orbits_per_min=rate(len(br.points), wall),
@@ -116,7 +117,7 @@ def main():
     ap.add_argument("--skip-wagon", action="store_true")
     ap.add_argument("--skip-cooperrider", action="store_true")
     ap.add_argument("--symmetric", action="store_true",
-                    help="the wagon's symmetric orbits by the half-period map (wagon_branch(symmetric=True))")
+                    help="the wagon's symmetric orbits by the half-period map (vehicle_branch(symmetric=True))")
     a = ap.parse_args()
     res = {"reference": reference_branches()}
     for k, v in res["reference"].items():

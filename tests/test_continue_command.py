@@ -84,23 +84,26 @@ def test_the_settings_follow_from_the_dry_friction_states():
                                                                                "friction"])
 
 
-def test_the_general_set_up_is_the_y25_chains_on_the_y25():
-    # What the Y25's own study (wagon_continuation) fixed by its layout, the general chain finds
-    # from the state names and units: the same fixed spin angles, the same scale floors (100 N
-    # for friction states), the same section (bogie 1 through the track centre).
+def test_the_general_set_up_finds_the_y25_layout():
+    # What the Y25's layout fixes (railhunt.vehicle.layout), the general chain finds from the state
+    # names and units: the fixed spin angles, the scale floors (0.1 mm, 0.1 mrad, … and 100 N for
+    # the friction states, which follow the mechanical states), the section (bogie 1 through the
+    # track centre, the front frame crossing it).
     from railhunt.cli_vehicle import load_model
-    from railhunt.studies import wagon_continuation as WC
     from railhunt.vehicle import layout as L
 
     y25 = load_model(None)
     assert VC.fixed_states(y25) == [L.ws(i, 2) for i in range(4)]
     rng = np.random.default_rng(3)
-    states = rng.normal(size=(50, y25.n_state)) * np.where(np.arange(y25.n_state) >= L.N_MECH, 50.0, 1e-5)
-    assert np.array_equal(VC.state_scales(y25, states), WC._scale_from(states))
+    friction = (np.arange(y25.n_state) >= L.N_MECH) & (np.arange(y25.n_state) < L.N_STATE)
+    states = rng.normal(size=(50, y25.n_state)) * np.where(friction, 50.0, 1e-5)
+    half = 0.5 * np.ptp(states, axis=0)
+    assert np.array_equal(VC.state_scales(y25, states), np.maximum(half, np.where(friction, 100.0, 1e-4)))
+    assert np.any(half[friction] < 100.0) and np.any(half[~friction] < 1e-4)     # both floors act
     both = np.zeros((4, y25.n_state))
     both[:, y25.index("bogie1_y")] = [-5e-3, 5e-3, 0, 0]
     both[:, y25.index("bogie2_y")] = [-5.1e-3, 5.1e-3, 0, 0]       # both bogies hunt: the front one
-    assert VC.section_state(y25, both, True) == WC.WAGON_SECTION_STATE == "bogie1_y"
+    assert VC.section_state(y25, both, True) == "bogie1_y"
     rear = both.copy()
     rear[:, y25.index("bogie1_y")] = 0.0                            # only the rear bogie hunts
     assert VC.section_state(y25, rear, True) == "bogie2_y"

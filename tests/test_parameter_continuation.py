@@ -1,7 +1,7 @@
 """Continuation in a parameter of the vehicle at a fixed speed (issue 10: "also continuation in any
 scalar parameter of the vehicle description (e.g. K_clear, a friction coefficient), with the same
-code"): railhunt.studies.model_parameter, wagon_parameter_branch, vehicle_parameter_branch and
-`railhunt continue --parameter`.
+code"): railhunt.studies.model_parameter, vehicle_parameter_branch (for every vehicle, the Y25 with
+the dotted keys of its parameter file) and `railhunt continue --parameter`.
 
 The kernel arguments of a parameter value are interpolated between assemblies when the arrays are
 affine in it; the tests check them against a new assembly on the compiled right-hand side at a state
@@ -15,7 +15,7 @@ import pytest
 import xarray as xr
 
 from railhunt.errors import RailhuntInputError
-from railhunt.studies.model_parameter import ModelParameter, vehicle_parameter, wagon_parameter
+from railhunt.studies.model_parameter import ModelParameter, vehicle_parameter
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle.model import VehicleModel
 
@@ -29,9 +29,9 @@ def car():
 
 @pytest.fixture(scope="module")
 def wagon():
-    from railhunt.studies.wagon_continuation import continuation_wagon
+    from railhunt.cli_vehicle import load_model
 
-    return continuation_wagon()
+    return load_model(None)
 
 
 def _rhs(args, x):
@@ -69,7 +69,7 @@ def _busy_state(model, seed=3):
 def test_parameter_arguments_equal_a_new_assembly(request, vehicle, key, to, affine):
     model = request.getfixturevalue(vehicle)
     speed = 20.0 if vehicle == "wagon" else 90.0
-    axis = (wagon_parameter if vehicle == "wagon" else vehicle_parameter)(model, key, to, speed)
+    axis = vehicle_parameter(model, key, to, speed)
     assert axis.affine is affine
     q = axis.value + 0.37 * (to - axis.value)
     x = _busy_state(model)
@@ -82,7 +82,7 @@ def test_parameter_arguments_equal_a_new_assembly(request, vehicle, key, to, aff
 
 
 @pytest.mark.parametrize("key, to, words", [
-    ("primary.no_such_key", 1.0, ["unknown parameter key", "primary.no_such_key"]),
+    ("primary.no_such_key", 1.0, ["unknown parameter", "primary.no_such_key"]),
     ("contact.wheel", 1.0, ["not a number", "contact.wheel"]),
     ("contact.gauge", 1.44, ["contact.gauge", "contact tables"]),
     ("carbody.mass", 1.2e4, ["carbody.mass", "contact tables"]),       # the nominal wheel load of the table
@@ -91,7 +91,7 @@ def test_parameter_arguments_equal_a_new_assembly(request, vehicle, key, to, aff
 ])
 def test_wagon_parameter_errors(wagon, key, to, words):
     with pytest.raises(RailhuntInputError) as err:
-        wagon_parameter(wagon, key, to, 20.0)
+        vehicle_parameter(wagon, key, to, 20.0)
     for w in words:
         assert w in str(err.value)
 

@@ -186,52 +186,48 @@ def _difference(a0, a1):
     return np.where(same, 0.0, a1 - np.where(same, 0.0, a0))
 
 
-def wagon_parameter(model, key: str, to_value: float, speed: float, log: bool = False) -> ModelParameter:
-    """A parameter of the Y25 parameter file (dotted key, e.g. ``primary.impact_stiffness``) of
-    ``model`` (a :class:`~railhunt.vehicle.wagon.WagonModel`) as a continuation parameter
-    (``log``: in log10, :class:`ModelParameter`)."""
-    from railhunt.vehicle.parameters import describe
-    from railhunt.vehicle.wagon import WagonModel
-
-    rows = {k: (v, u) for k, v, u, _ in describe(model.params)}
-    if key not in rows:
-        raise RailhuntInputError(f"unknown parameter key '{key}' (railhunt params lists them)")
-    value, unit = rows[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RailhuntInputError(f"'{key}' is not a number ({value!r}): it cannot be a continuation parameter")
-
-    def build(q):
-        return WagonModel(model.params.replace(_source=f"continuation in {key}", **{key: float(q)}),
-                          formulation=model.formulation, normal_iterations=model.normal_iterations)
-
-    return ModelParameter(key, unit or "-", float(value), to_value, speed, build, log=log)
-
-
 def vehicle_parameter(model, key: str, to_value: float, speed: float, log: bool = False) -> ModelParameter:
     """A parameter of a vehicle description (a name of its ``[parameters]``, dotted for nested
-    tables) of ``model`` (a :class:`~railhunt.vehicle.model.VehicleModel`) as a continuation
-    parameter; the description is read again from its file with the value changed."""
-    from railhunt.vehicle.description import load_description
-    from railhunt.vehicle.model import VehicleModel
+    tables; for the Y25 a dotted key of its parameter file, e.g. ``primary.impact_stiffness``) of
+    ``model`` (a :class:`~railhunt.vehicle.model.VehicleModel`) as a continuation parameter
+    (``log``: in log10, :class:`ModelParameter`).
 
+    The vehicle is assembled again with the value changed, with the model's creep and friction
+    switches: a model on the Y25's parameter schema (a :class:`~railhunt.vehicle.wagon.WagonModel`)
+    from its parameters with the key replaced (so that the schema's checks apply) and its contact
+    formulation and normal iterations, any other from its description's file.
+    """
     desc = model.description
     node = desc.parameters
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
-            raise RailhuntInputError(f"unknown parameter '{key}' of {desc.name} (its [parameters] table)")
+            raise RailhuntInputError(f"unknown parameter '{key}' of {desc.name} (its [parameters] table; "
+                                     "railhunt params lists the Y25's)")
         node = node[part]
     if isinstance(node, bool) or not isinstance(node, (int, float)):
         raise RailhuntInputError(f"'{key}' is not a number ({node!r}): it cannot be a continuation parameter")
-    base = copy.deepcopy(desc.parameters)
+    params = getattr(model, "params", None)
+    if params is not None:
+        from railhunt.vehicle.wagon import WagonModel
 
-    def build(q):
-        values = copy.deepcopy(base)
-        d = values
-        parts = key.split(".")
-        for part in parts[:-1]:
-            d = d[part]
-        d[parts[-1]] = float(q)
-        return VehicleModel(load_description(desc.source, parameters=values), creep=model.creep,
-                            friction=model.friction)
+        def build(q):
+            return WagonModel(params.replace(_source=f"continuation in {key}", **{key: float(q)}), creep=model.creep,
+                              friction=model.friction, formulation=model.formulation,
+                              normal_iterations=model.normal_iterations, vehicle=desc.source)
+    else:
+        from railhunt.vehicle.description import load_description
+        from railhunt.vehicle.model import VehicleModel
 
-    return ModelParameter(key, desc.units.get(key, "-"), float(node), to_value, speed, build, log=log)
+        base = copy.deepcopy(desc.parameters)
+
+        def build(q):
+            values = copy.deepcopy(base)
+            d = values
+            parts = key.split(".")
+            for part in parts[:-1]:
+                d = d[part]
+            d[parts[-1]] = float(q)
+            return VehicleModel(load_description(desc.source, parameters=values), creep=model.creep,
+                                friction=model.friction)
+
+    return ModelParameter(key, desc.units.get(key) or "-", float(node), to_value, speed, build, log=log)

@@ -7,8 +7,9 @@ One chain for every vehicle (issue 25): the start chosen automatically (:func:`a
 corrector's failures at stable orbits carried on by simulation and a non-smooth fold bisected
 by simulation (:func:`follow_by_simulation`), the branch's quality judged
 (:func:`~railhunt.dynamics.continuation.branch_quality`). The map and the corrector follow from
-one property of the model, its dry-friction states (:func:`branch_settings`). The Y25's earlier
-study of its own, :mod:`railhunt.studies.wagon_continuation`, is what this chain was generalised from.
+one property of the model, its dry-friction states (:func:`branch_settings`). A checkpointed
+branch is resumed on its own discrete map (:func:`resumed_shooting`); the unstable cycle between
+rest and the large cycle is found by edge tracking (:mod:`railhunt.studies.edge_orbit`).
 """
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ from railhunt.dynamics.periodic import (NEUTRAL_FRICTION_RCOND, PeriodicOrbit, S
 from railhunt.errors import RailhuntInputError
 from railhunt.solver import integrate
 from railhunt.studies import vehicle_hunting as H
-from railhunt.studies.model_parameter import shooting_axis, vehicle_parameter, wagon_parameter
+from railhunt.studies.model_parameter import shooting_axis, vehicle_parameter
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle.model import VehicleModel
 
@@ -221,7 +222,7 @@ def vehicle_shooting(model: VehicleModel, *, period: float, section_state: str, 
 #: rate form of the friction law at 0.14 ms does (measured on the Y25 at 30 m/s: the period within
 #: 5e-6 and the amplitudes within 2e-5 of RK4 at 25 µs, the largest nontrivial multipliers within
 #: 2e-4 at 30 m/s and 1.7e-3 at 20 m/s, against a stability margin of 0.02;
-#: tests/test_wagon_continuation.py::test_the_wagon_orbit_converges_in_the_map_step). A doubt:
+#: tests/test_continuation_chain.py::test_the_wagon_orbit_converges_in_the_map_step). A doubt:
 #: the step is the Y25's; a stiffer vehicle with dry friction would need its own check.
 FRICTION_FLOW = {"rigid": ("rk4_split", 8e-4), "elastic": ("rk4", 1.4e-4)}
 #: Corrector tolerance (scaled residual) of a vehicle with dry-friction states per contact law:
@@ -438,6 +439,7 @@ class Settled:
     dt: float
     message: str
     step_doubt: str = ""            # the automatic step's note where its check did not show its accuracy
+    status: str = "ok"
 
     def oscillation(self, model: VehicleModel, last: float) -> float:
         """Largest half peak-to-peak lateral motion of a wheelset over the last ``last`` seconds [m]."""
@@ -449,12 +451,13 @@ class Settled:
         return self.oscillation(model, last) > H.HUNTING_THRESHOLD
 
 
-def settle_run(model: VehicleModel, speed: float, duration: float, settings: BranchSettings, *, x0=None,
-               perturb_y: float = 5e-3, dt: float | None = None, what: str = "settle") -> Settled:
+def flow_run(model: VehicleModel, speed: float, duration: float, settings: BranchSettings, *, x0=None,
+             perturb_y: float = 5e-3, dt: float | None = None) -> Settled:
     """A run of ``duration`` [s] at ``speed`` [m/s] from ``x0`` (default: the static equilibrium with
     every wheelset moved ``perturb_y`` [m] to the left on its rails) on the flow map's integrator
     and step (``dt``, else the settings'; None: sized and checked by the run), sampled every ~5 ms,
-    so that its samples are states of the same discrete map; an error names ``what`` it was for."""
+    so that its samples are states of the same discrete map. A run that stops (a wheelset off its
+    contact table) is returned with its status and message (:func:`settle_run` raises instead)."""
     if x0 is None:
         x0 = model.place_wheelsets(model.static_equilibrium(speed=float(speed)), perturb_y)
     x0 = np.ascontiguousarray(x0, dtype=float).copy()
@@ -472,9 +475,16 @@ def settle_run(model: VehicleModel, speed: float, duration: float, settings: Bra
         r = H.run(model, float(speed), float(duration), x0=x0, dt=dt, **({} if out is None else {"output_interval": out}))
         t, x, status, message, dt = r.t, r.states, r.status, r.message, r.dt
         doubt = (r.step.note() if r.step is not None and r.step.rule == "automatic" and not r.step.checked else "")
-    if status != "ok":
-        raise RailhuntInputError(f"cannot {what} at {speed:g} m/s: {message}")
-    return Settled(t, x, float(dt), message, doubt)
+    return Settled(t, x, float(dt), message, doubt, status)
+
+
+def settle_run(model: VehicleModel, speed: float, duration: float, settings: BranchSettings, *, x0=None,
+               perturb_y: float = 5e-3, dt: float | None = None, what: str = "settle") -> Settled:
+    """:func:`flow_run`; a run that stops is an input error naming ``what`` it was for."""
+    r = flow_run(model, speed, duration, settings, x0=x0, perturb_y=perturb_y, dt=dt)
+    if r.status != "ok":
+        raise RailhuntInputError(f"cannot {what} at {speed:g} m/s: {r.message}")
+    return r
 
 
 def branch_shooting(model: VehicleModel, settings: BranchSettings, *, period: float, section: str, scale, dt: float,
@@ -507,6 +517,26 @@ def branch_shooting(model: VehicleModel, settings: BranchSettings, *, period: fl
                            stability_tol=settings.stability_tol, residual_scale=residual_scale,
                            arclength_scale=arclength_scale, symmetry=symmetry, stop_reasons=H.stop_reasons(model),
                            **extra)
+
+
+def resumed_shooting(model: VehicleModel, settings: BranchSettings, extra: dict, *, section: str | None = None,
+                     workers: int = 1, parameter=None) -> ShootingProblem:
+    """The shooting problem of a checkpointed branch, rebuilt from the branch's ``extra``: the same
+    discrete map (its RK4 steps per period), section, state, residual and arclength scales, and
+    the half-period map where its orbits were symmetric. ``section``: the section state, for a
+    checkpoint that does not name it (``extra["section"]``); other arguments as
+    :func:`branch_shooting`."""
+    section = section or extra.get("section")
+    if section is None:
+        raise RailhuntInputError("the checkpoint does not name its section state: give it")
+    scale = np.array(extra["scale"], dtype=float)
+    residual = np.array(extra.get("residual_scale", scale), dtype=float)
+    arclength = extra.get("arclength_scale")
+    return branch_shooting(model, settings, period=extra["period0"], section=section, scale=scale,
+                           dt=extra.get("dt") or settings.dt, workers=workers, residual_scale=residual,
+                           arclength_scale=None if arclength is None else np.array(arclength, dtype=float),
+                           n_steps=extra["n_steps"], symmetry=mirror_symmetry(model) if extra.get("symmetric") else None,
+                           parameter=parameter)
 
 
 @dataclass
@@ -707,15 +737,6 @@ def vehicle_branch(model: VehicleModel, *, from_speed: float, to_speed: float, s
                    enter_speed=enter_speed, perturb_y=perturb_y)
 
 
-def model_parameter(model: VehicleModel, parameter: str, to_value: float, speed: float, log: bool = False):
-    """The :class:`~railhunt.studies.model_parameter.ModelParameter` of ``parameter``: a dotted key
-    of the parameter file for a model on the Y25's parameter schema (it has ``params``), else a
-    name of the description's ``[parameters]``."""
-    if getattr(model, "params", None) is not None:
-        return wagon_parameter(model, parameter, to_value, speed, log=log)
-    return vehicle_parameter(model, parameter, to_value, speed, log=log)
-
-
 def vehicle_parameter_branch(model: VehicleModel, *, parameter: str, to_value: float, speed: float,
                              settle: float | None = None, dt: float | None = None, method: str | None = None,
                              ds: float = 10.0, ds_max: float = 40.0, ds_min: float | None = None,
@@ -726,7 +747,8 @@ def vehicle_parameter_branch(model: VehicleModel, *, parameter: str, to_value: f
                              settings: BranchSettings | None = None) -> Branch:
     """The branch of hunting cycles at a fixed ``speed`` in one parameter of the vehicle.
 
-    As :func:`vehicle_branch`, with the parameter (:func:`model_parameter`: e.g. ``k1`` or
+    As :func:`vehicle_branch`, with the parameter
+    (:func:`~railhunt.studies.model_parameter.vehicle_parameter`: e.g. ``k1`` or
     ``friction_coefficient`` of a description, ``contact.friction_coefficient`` of the Y25's
     parameter file) in place of the speed: the vehicle settles on its large cycle at ``speed``
     with the parameter at its value in ``model``, and the branch is followed from there towards
@@ -737,7 +759,7 @@ def vehicle_parameter_branch(model: VehicleModel, *, parameter: str, to_value: f
         raise RailhuntInputError(f"speed must be a positive speed [m/s], got {speed!r}")
     settings = settings or branch_settings(model, method=method, dt=dt, tol=tol, stability_tol=stability_tol,
                                            settle=settle, predictor=predictor)
-    axis = model_parameter(model, parameter, to_value, speed, log=log)
+    axis = vehicle_parameter(model, parameter, to_value, speed, log=log)
     return _follow(model, settings, speed=speed, axis=axis, p0=axis.start, p1=axis.target,
                    p_min=min(axis.start, axis.target), p_max=max(axis.start, axis.target), ds=ds, ds_max=ds_max,
                    ds_min=ds_min, max_points=max_points, checkpoint=checkpoint, progress=progress, workers=workers,
@@ -775,11 +797,7 @@ def _follow(model, settings: BranchSettings, *, speed, axis, p0, p1, p_min, p_ma
     if restored is not None and restored.points and "scale" in restored.extra:
         # resume on the same discrete map (its steps per period, scales), without settling again
         ex = restored.extra
-        mirror = mirror_symmetry(model) if ex.get("symmetric") else None
-        sh = branch_shooting(model, settings, period=ex["period0"], section=ex["section"], scale=np.array(ex["scale"]),
-                             dt=ex["dt"], workers=workers, residual_scale=np.array(ex["residual_scale"]),
-                             arclength_scale=np.array(ex["arclength_scale"]), n_steps=ex["n_steps"], symmetry=mirror,
-                             parameter=axis)
+        sh = resumed_shooting(model, settings, ex, workers=workers, parameter=axis)
         orbit, extra = None, ex
     else:
         restored = None
