@@ -391,9 +391,13 @@ def test_wagon_branch_through_the_fold(wagon):
 @pytest.mark.slow
 def test_edge_tracking_finds_the_unstable_tread_cycle_at_30_m_s(wagon):
     # At 30 m/s rest and the large cycle are both stable. Bisection between them (edge tracking)
-    # and Newton's method from the edge trajectory give the unstable cycle between their basins:
-    # measured 2026-12-22, T = 0.3442 s, one real multiplier 2.15 outside the unit circle, the
-    # front bogie hunting on the tread (wheelset 1 1.68 mm) and the rear nearly still (~300 s).
+    # and Newton's method from the edge trajectory give the unstable cycle between their basins: a
+    # saddle, one bogie hunting on the tread and the other nearly still. Measured on today's model
+    # (creep coefficients of the elastic normal force, issue 25): T = 0.3252 s, one real multiplier
+    # 3.53, the rear bogie hunting (wheelset 3 1.46 mm), the front nearly still (wheelset 1 0.37
+    # mm), 445 s on loaded cores; the Y25's former study on the same model found the same cycle
+    # (T = 0.325193 s, multiplier 3.530, the same amplitudes to 1 µm). (On the model before issue
+    # 25: T = 0.3442 s, multiplier 2.15, the front bogie hunting with wheelset 1 at 1.68 mm.)
     from railhunt.studies.edge_orbit import edge_orbit
 
     edge = edge_orbit(wagon, 30.0, workers=2)
@@ -405,8 +409,44 @@ def test_edge_tracking_finds_the_unstable_tread_cycle_at_30_m_s(wagon):
     assert out.size == 1 and abs(out[0].imag) < 1e-9 and out[0].real > 1.5     # a saddle: the edge state
     _, xs = sh.trajectory(orb.state, orb.period, 30.0)
     amp = {i: 0.5 * float(np.ptp(xs[:, wagon.index(f"wheelset{i}_y")])) for i in range(1, 5)}
-    assert 1e-3 < amp[1] < 3e-3                                   # on the tread, front bogie
-    assert max(amp[3], amp[4]) < 0.5 * amp[1]                     # the rear bogie nearly still
+    bogies = sorted([max(amp[1], amp[2]), max(amp[3], amp[4])])
+    assert 1e-3 < bogies[1] < 3e-3                                # one bogie hunts on the tread
+    assert bogies[0] < 0.5 * bogies[1]                            # the other nearly still
     assert max(np.max(np.abs(xs[:, wagon.index(f"wheelset{i}_y")])) for i in range(1, 5)) < edge.threshold
     ds = edge.to_xarray()
     assert ds.attrs["status"] == "ok" and ds["wheelset1_y"].attrs["units"] == "m"
+
+
+def test_edge_tracking_finds_the_unstable_cycle_of_the_cooperrider_car():
+    # The same study on a vehicle without dry friction (rigid contact, the smooth map and its
+    # automatic step): at 90 m/s, between its nonlinear critical speed (52.15 m/s) and its linear
+    # one (109.00 m/s, docs/one-chain.md), rest and the large cycle are both stable. The orbit
+    # found from the edge trajectory is periodic on a fresh run of the map, a saddle (one real
+    # multiplier outside the unit circle), smaller than the large cycle, and it is the edge: the
+    # runs from rest + (1 ± 5 %) (x* − rest) go to rest and to the large cycle. Measured: T =
+    # 0.2137 s, multiplier 2.28, the front bogie hunting (wheelset 1 2.8 mm) and the rear nearly
+    # still (0.17 mm), ~10 s; the two runs: 1e-8 m and 6.6 mm over their last 2 s.
+    from railhunt.studies.edge_orbit import edge_orbit
+    from railhunt.vehicle.model import VehicleModel
+
+    car = VehicleModel("cooperrider")
+    v = 90.0
+    edge = edge_orbit(car, v, classify_time=10.0, rounds=2, bracket_tol=1e-6)
+    assert edge.status == "ok", edge.message
+    orb, sh = edge.orbit, edge.shooting
+    assert np.max(np.abs(sh.residual(sh.pack(orb.state, orb.period), v) / sh.f_scale())) < 1e-6
+    out = orb.multipliers[np.abs(orb.multipliers) > 1.0 + sh.stability_tol]
+    assert out.size == 1 and abs(out[0].imag) < 1e-9 and out[0].real > 1.5
+    wheelsets = [car.index(f"wheelset{i}_y") for i in range(1, 5)]
+    _, xs = sh.trajectory(orb.state, orb.period, v)
+    assert 1e-3 < np.max(np.abs(xs[:, wheelsets])) < edge.threshold
+    settings = VC.branch_settings(car)
+    rest = car.static_equilibrium(speed=v)
+    ends = []          # each run's largest wheelset excursion, over the run and over its last 2 s [m]
+    for f in (0.95, 1.05):
+        r = VC.flow_run(car, v, 10.0, settings, x0=rest + f * (orb.state - rest), dt=edge.dt)
+        ends.append((float(np.max(np.abs(r.states[:, wheelsets]))),
+                     float(np.max(np.abs(r.states[r.t >= 8.0][:, wheelsets])))))
+    lower, upper = ends
+    assert lower[0] < edge.threshold and lower[1] < 1e-4, ends     # to rest (below the hunting threshold)
+    assert upper[1] > edge.threshold, ends                         # on the large cycle

@@ -88,6 +88,8 @@ def test_parameter_arguments_equal_a_new_assembly(request, vehicle, key, to, aff
     ("carbody.mass", 1.2e4, ["carbody.mass", "contact tables"]),       # the nominal wheel load of the table
     ("primary.impact_stiffness", 1.0e7, ["equals its start value"]),
     ("primary.impact_stiffness", float("nan"), ["finite"]),
+    # the Y25 is assembled again on its parameter schema, whose checks apply
+    ("primary.impact_stiffness", -1e8, ["primary.impact_stiffness", "out of range"]),
 ])
 def test_wagon_parameter_errors(wagon, key, to, words):
     with pytest.raises(RailhuntInputError) as err:

@@ -12,8 +12,9 @@ follow it. The map, its step and the corrector's tolerance are the branch's
 (:func:`~railhunt.studies.vehicle_continuation.branch_settings`).
 
 Measured on the Y25 at 30 m/s (Hunt–Crossley contact, docs/continuation.md): a saddle cycle, one
-real multiplier of 2.15 outside the unit circle, the front bogie hunting on the tread (wheelsets
-1.1–1.7 mm) and the rear nearly still.
+real multiplier of 3.53 outside the unit circle, the rear bogie hunting on the tread (wheelsets
+1.3–1.5 mm) and the front nearly still (0.26–0.37 mm); on the Cooperrider car at 90 m/s a saddle
+cycle with its front bogie hunting (wheelset 1 2.8 mm).
 """
 from __future__ import annotations
 
@@ -34,8 +35,10 @@ __all__ = ["EdgeOrbit", "edge_orbit", "UPPER_FRACTION"]
 
 #: A run counts as on the large cycle's side when a wheelset gets this fraction of the large
 #: cycle's largest lateral excursion from the track centre [-]. On the Y25 the large cycle reaches
-#: 6.2–6.3 mm (its flanges) and the unstable tread cycle between the basins 1.1–1.7 mm (measured
-#: at 30 m/s); 0.8 puts the line at 5 mm, where the Y25's own study drew it.
+#: 6.2–6.3 mm (its flanges) and the unstable tread cycle between the basins at most 1.5 mm
+#: (measured at 30 m/s); 0.8 puts the line at 5 mm. A doubt: on a vehicle whose unstable cycle
+#: comes within 0.8 of the large one this test would not tell the basins apart (the bisection
+#: then fails and says so).
 UPPER_FRACTION = 0.8
 #: The stretch of the edge trajectory that gives Newton's start [s]: its last crossings.
 TAIL = 2.0
@@ -59,6 +62,8 @@ class EdgeOrbit:
     threshold : float
         The lateral excursion of a wheelset that tells the large cycle's side [m]
         (:data:`UPPER_FRACTION` of the large cycle's).
+    dt : float
+        The step of the runs and of the shooting map [s].
     section : str
         The section state of the orbit.
     status, message : str
@@ -69,6 +74,7 @@ class EdgeOrbit:
     orbit: PeriodicOrbit | None
     shooting: ShootingProblem | None
     threshold: float
+    dt: float
     section: str
     status: str
     message: str
@@ -78,7 +84,7 @@ class EdgeOrbit:
         orbit's period and multipliers' moduli as attributes."""
         ds = self.track.to_xarray()
         ds.attrs.update(status=self.status, message=self.message, speed_m_s=self.speed, threshold_m=self.threshold,
-                        section=self.section)
+                        dt_s=self.dt, section=self.section)
         if self.orbit is not None and self.orbit.status == "ok":
             ds.attrs.update(period_s=float(self.orbit.period),
                             multiplier_moduli=np.abs(np.asarray(self.orbit.multipliers)).tolist())
@@ -151,23 +157,23 @@ def edge_orbit(model: VehicleModel, speed: float, *, settings: VC.BranchSettings
     track = track_edge(flow, upper, rest, cyc.states[-1], t_advance=advance, rounds=rounds, tol=bracket_tol,
                        scale=scale, progress=progress, state_names=names, state_units=units)
     if track.status != "ok":
-        return EdgeOrbit(float(speed), track, None, None, threshold, "", "failed", track.message)
+        return EdgeOrbit(float(speed), track, None, None, threshold, dt, "", "failed", track.message)
     tail = track.t >= track.t[-1] - TAIL
     section = VC.section_state(model, track.states[tail], settings.friction)
     sec = coordinate_section(model.n_state, model.index(section), 0.0, f"{section} = 0")
     try:
         x0, period = orbit_from_trajectory(track.t[tail], track.states[tail], sec)
     except RailhuntInputError as exc:
-        return EdgeOrbit(float(speed), track, None, None, threshold, section, "failed",
+        return EdgeOrbit(float(speed), track, None, None, threshold, dt, section, "failed",
                          f"failed: the edge trajectory: {exc}")
     sh = VC.branch_shooting(model, settings, period=period, section=section, scale=scale, dt=dt, workers=workers)
     orbit = find_periodic_orbit(sh, x0, period, float(speed), tol=settings.tol, max_iter=25)
     if orbit.status != "ok":
-        return EdgeOrbit(float(speed), track, orbit, sh, threshold, section, "failed",
+        return EdgeOrbit(float(speed), track, orbit, sh, threshold, dt, section, "failed",
                          f"failed: Newton from the edge: {orbit.message}")
     n_out = int(np.sum(np.abs(orbit.multipliers) > 1.0 + sh.stability_tol))
     status, message = "ok", (f"ok: an orbit with period {orbit.period:.6g} s and {n_out} multiplier(s) outside the "
                              f"unit circle at {speed:g} m/s ({track.message})")
     if cyc.step_doubt:          # the map's step is the settling run's, whose accuracy is not shown
         status, message = "warning", "warning: " + message.removeprefix("ok: ") + f"; the map's step: {cyc.step_doubt}"
-    return EdgeOrbit(float(speed), track, orbit, sh, threshold, section, status, message)
+    return EdgeOrbit(float(speed), track, orbit, sh, threshold, dt, section, status, message)
