@@ -344,8 +344,11 @@ def test_perturbations_of_the_wagon_orbits_grow_only_between_the_folds(start_cyc
     # A second opinion by simulation on the wagon's own map (railhunt.dynamics.growth): the orbits
     # between the folds (tests/data, linearisation 1.95 and 1.30) are unstable, a perturbation
     # growing more than tenfold within 12 periods; the cycle at V0 is stable (decays, or stays
-    # bounded along a sticking friction state). Measured 2026-12-22: growth 2.1–3.3 and 1.6–1.7 per
-    # period between the folds; 0.9896 per period at 30 m/s before issue 25.
+    # bounded along a sticking friction state: its fitted growth per period within the map's
+    # resolution of multipliers, ±0.02, of 1). Measured 2026-12-22: growth 2.1–3.3 and 1.6–1.7 per
+    # period between the folds; 0.9896 per period at 30 m/s before issue 25; at V0 on today's model
+    # "bounded", 1.00013 per period along a sticking friction state (|μ| = 1), 1.00033 by the Y25's
+    # former study (whose assertion of a rate below 1 failed there).
     from railhunt.dynamics.continuation import Branch
     from railhunt.dynamics.growth import perturbation_growth
 
@@ -356,7 +359,7 @@ def test_perturbations_of_the_wagon_orbits_grow_only_between_the_folds(start_cyc
         assert g.status == "growing" and np.nanmax(g.rates) > 1.2, g.message
     sh, o = start_cycle.shooting, start_cycle.orbit
     g = perturbation_growth(sh, sh.pack(o.state, o.period), V0, periods=12)
-    assert g.status != "growing" and np.all(g.rates < 1.0), g.message
+    assert g.status in ("decaying", "bounded") and np.all(g.rates < 1.0 + sh.stability_tol), g.message
 
 
 @pytest.mark.slow
