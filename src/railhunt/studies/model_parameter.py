@@ -198,15 +198,16 @@ def vehicle_parameter(model, key: str, to_value: float, speed: float, log: bool 
     formulation and normal iterations, any other from its description's file.
     """
     desc = model.description
+    params = getattr(model, "params", None)         # the Y25's parameter schema
     node = desc.parameters
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
-            raise RailhuntInputError(f"unknown parameter '{key}' of {desc.name} (its [parameters] table; "
-                                     "railhunt params lists the Y25's)")
+            where = ("its parameter file: railhunt params lists the keys" if params is not None
+                     else "its [parameters] table")
+            raise RailhuntInputError(f"unknown parameter '{key}' of {desc.name} ({where})")
         node = node[part]
     if isinstance(node, bool) or not isinstance(node, (int, float)):
         raise RailhuntInputError(f"'{key}' is not a number ({node!r}): it cannot be a continuation parameter")
-    params = getattr(model, "params", None)
     if params is not None:
         from railhunt.vehicle.wagon import WagonModel
 
