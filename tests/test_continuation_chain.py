@@ -385,10 +385,13 @@ def test_wagon_branch_through_the_fold(wagon):
     else:
         k = fold.index
         assert abs(br.points[k + 1].parameter - br.points[k].parameter) <= 0.05, fold.message
-    # stable down to the fold, apart from the orbits at corners the branch was carried across
+    # stable down to the fold (the leg before it; a smooth fold is followed by the unstable leg),
+    # apart from the orbits at corners the branch was carried across
     corners = [sp.parameter for sp in br.special if sp.kind in (VC.REENTRY_KIND, "branch_point")]
-    assert all(pt.stable for pt in br.points if pt.parameter > fold.parameter + 0.05
-               and not any(abs(pt.parameter - c) < 0.05 for c in corners))
+    unstable = [(round(float(pt.parameter), 4), int(pt.n_unstable), round(float(np.max(np.abs(pt.spectrum))), 3))
+                for pt in br.points[:fold.index + 1] if not pt.stable and pt.parameter > fold.parameter + 0.05
+                and not any(abs(pt.parameter - c) < 0.05 for c in corners)]
+    assert not unstable, (unstable, [(sp.kind, round(float(sp.parameter), 4)) for sp in br.special], br.message)
 
 
 @pytest.mark.slow
