@@ -35,7 +35,7 @@ def refused(capsys, *args, words=()):
     code, _, err = cli(capsys, *args)
     assert code == 2, err
     lines = err.splitlines()
-    assert len(lines) == 1 and lines[0].startswith("railhunt: error: "), out.err
+    assert len(lines) == 1 and lines[0].startswith("railhunt: error: "), err
     for w in words:
         assert w in lines[0], lines[0]
     return lines[0]
