@@ -82,7 +82,11 @@ def test_cooperrider_critical_speeds(capsys, tmp_path):
     assert s["nonlinear_critical_speed_m_s"] <= s["hunting_onset_m_s"] <= s["linear_critical_speed_m_s"]
     assert s["saddle_node_upper_m_s"] > s["linear_critical_speed_m_s"] and s["saddle_node_upper_status"] == "ok"
     assert "onset of hunting" in out and "second saddle node" in out
-    assert 0 < sum(s["stage_wall_s"].values()) <= s["wall_s"] + 1e-6
+    # stages in sequence add up to at most the whole; one run in a thread beside them only fits in it
+    beside = set(s["concurrent_stages"])
+    assert beside <= {"second saddle node"}
+    assert 0 < sum(v for k, v in s["stage_wall_s"].items() if k not in beside) <= s["wall_s"] + 1e-6
+    assert all(s["stage_wall_s"][k] <= s["wall_s"] + 1e-6 for k in beside)
     assert "branch 0" in out and (tmp_path / "branches.nc").is_file()
     # the figures of every vehicle (the Y25's: test_hunting.test_critical_speed_json_default_wagon)
     assert all((tmp_path / f).is_file() for f in ("eigenvalues.png", "branch_down.png", "onset.png"))
