@@ -39,10 +39,11 @@ def _railhunt() -> list[str]:
 
 
 def run_commands(out: Path) -> dict:
-    """Run each command into ``out/<name>`` and return its critical_speed.json with its wall time."""
+    """Run each command into ``out/<name>`` and return its critical_speed.json with its wall time:
+    every run computed (``--no-cache``), so that the time is the computation's, not the run cache's."""
     numbers = {}
     for name, extra in COMMANDS.items():
-        cmd = _railhunt() + ["critical-speed", *extra, "--out", str(out / name)]
+        cmd = _railhunt() + ["critical-speed", *extra, "--no-cache", "--out", str(out / name)]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True)
         numbers[name] = collect(out / name)
