@@ -39,11 +39,32 @@ def test_description_file_with_set(capsys, tmp_path):
     assert a["linear_critical_speed_m_s"] != pytest.approx(b["linear_critical_speed_m_s"], rel=1e-3)
 
 
+def test_a_parameter_file_for_a_described_vehicle(capsys, tmp_path):
+    """--params FILE for any vehicle: its [parameters] table, in the description's names and units,
+    is what the same --set gives; --set wins over the file; mistakes are one line."""
+    from railhunt.cli_vehicle import load_model
+
+    mine = tmp_path / "changes.toml"
+    mine.write_text("[parameters]\nk_lateral = 2e6\nconicity = 0.25\n")
+    by_file = load_model("wickens_wheelset", None, mine)
+    by_set = load_model("wickens_wheelset", ["k_lateral=2e6", "conicity=0.25"])
+    assert by_file.description.parameters == by_set.description.parameters
+    assert by_file.description.parameters["k_lateral"] == 2e6
+    both = load_model("wickens_wheelset", ["conicity=0.3"], mine)
+    assert both.description.parameters["conicity"] == 0.3 and both.description.parameters["k_lateral"] == 2e6
+    for text, words in (("[parameters]\nk_latral = 1\n", ["unknown parameter 'k_latral'"]),
+                        ("k_lateral = 1\n", ["one [parameters] table", "not k_lateral"]),
+                        ("[parameters\n", ["not a TOML file"])):
+        mine.write_text(text)
+        refused(capsys, "critical-speed", "--vehicle", "wickens_wheelset", "--params", mine, "--out", tmp_path / "o",
+                words=words)
+
+
 @pytest.mark.parametrize("args, words", [
     (["--vehicle", "tram"], ["'tram'", "neither a file"]),
     (["--vehicle", "wickens_wheelset", "--set", "k_lateralx=1"], ["unknown parameter 'k_lateralx'"]),
     (["--vehicle", "wickens_wheelset", "--contact", "rigid"], ["--contact"]),
-    (["--vehicle", "cooperrider", "--params", "p.toml"], ["--params", "--set"]),
+    (["--vehicle", "cooperrider", "--params", "p.toml"], ["--params", "no file", "p.toml"]),
     (["--scheduler", "tcp://127.0.0.1:8786"], ["--scheduler", "serial"]),
 ])
 def test_vehicle_mistakes_are_one_line(capsys, tmp_path, args, words):

@@ -385,7 +385,8 @@ def _progress_bar(label: str, total: float):
 
 
 #: Help of the options shared by the commands that run the wagon.
-_PARAMS_HELP = "Parameter file (TOML, SI units): only the keys to change; the others keep the defaults (railhunt params)."
+_PARAMS_HELP = ("Parameter file (TOML): only the keys to change; the others keep the defaults. The Y25: its parameter "
+                "file in SI units (railhunt params); a described vehicle: one [parameters] table in its description's names and units.")
 _SET_HELP = ("Change one parameter, section.key=value in the parameter file's SI units, e.g. "
              "primary.impact_stiffness=1e8; repeatable.")
 _SCHEDULER_HELP = "Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster over all cores; 'serial': in-process)."

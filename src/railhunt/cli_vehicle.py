@@ -34,13 +34,46 @@ def _settings(settings) -> dict:
     return out
 
 
+def _parameter_file(params, path) -> dict:
+    """The ``[parameters]`` table of a ``--params`` file for a described vehicle: the names of its
+    description's ``[parameters]`` (nested tables as there), in the description's units; checked
+    against the description like ``--set``."""
+    if params is None:
+        return {}
+    import tomllib
+
+    from pathlib import Path
+
+    f = Path(params)
+    try:
+        data = tomllib.loads(f.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RailhuntInputError(f"--params: no file {str(f)!r}") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise RailhuntInputError(f"--params: {f.name} is not a TOML file: {str(e).splitlines()[0]}") from None
+    other = sorted(k for k in data if k != "parameters")
+    if other or not isinstance(data.get("parameters"), dict):
+        raise RailhuntInputError(f"--params: {f.name} must hold one [parameters] table (names of {path.name}'s "
+                                 f"[parameters], in its units)" + (f", not {', '.join(other)}" if other else ""))
+    return data["parameters"]
+
+
+def _merged(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
 def load_model(vehicle, settings=None, params=None, contact=None):
     """The assembled vehicle of ``--vehicle`` (default the Y25) with ``--params``, ``--set`` and
     ``--contact`` applied.
 
     A description on the Y25's parameter schema (``[vehicle] parameters = "y25"``) takes a Y25
     parameter file (``--params``), its keys by ``--set`` and ``--contact rigid|elastic``, validated
-    as the schema validates them; any other description takes ``--set`` on its ``[parameters]``.
+    as the schema validates them; any other description takes a ``--params`` file of its own
+    ``[parameters]`` (a ``[parameters]`` table with the description's names and units) and ``--set``
+    on them, ``--set`` over the file.
     """
     from railhunt.track.flexible import flexible_track_settings
 
@@ -76,15 +109,13 @@ def _load_model(vehicle, settings, params, contact):
         from railhunt.vehicle.wagon import WagonModel
 
         return WagonModel(p, vehicle=path, normal_iterations=int(head.get("normal_iterations", 2)))
-    if params is not None:
-        raise RailhuntInputError(f"--params is a Y25 parameter file; {path.name} describes its own "
-                                 "[parameters]: change them by --set or in the description")
     if contact is not None:
         raise RailhuntInputError(f"--contact applies to the Y25's schema; {path.name} names each wheelset's "
                                  "contact formulation")
     from railhunt.vehicle.description import load_description
 
-    description = load_description(path, parameters=_settings(settings) or None)
+    changes = _merged(_parameter_file(params, path), _settings(settings))     # --set wins over the file
+    description = load_description(path, parameters=changes or None)
     from railhunt.vehicle.model import VehicleModel
 
     return VehicleModel(description)
