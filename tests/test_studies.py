@@ -6,6 +6,7 @@ study (railhunt.studies.vehicle_sensitivity)."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import matplotlib
 import numpy as np
@@ -67,6 +68,11 @@ def test_frequency_result_structure(model):
     fig = res.plot()
     assert isinstance(fig, matplotlib.figure.Figure)
     assert len(fig.axes[0].lines) == 3
+    # the measured curve names the body it is measured on (the sweep's frequency body)
+    assert res.frequency_body == "bogie2"
+    assert fig.axes[0].lines[0].get_label().startswith("bogie frame 2, Welch peak")
+    other = PS.frequency_versus_speed(replace(_fake_sweep(v, [2.2, 2.6], [3e-3, 4e-3]), frequency_body="bogie1"), model)
+    assert other.plot().axes[0].lines[0].get_label().startswith("bogie frame 1, Welch peak")
     none = PS.frequency_versus_speed(_fake_sweep(v, [np.nan, np.nan], [0.0, 0.0]), model)
     assert none.status == "no-hunting"
 

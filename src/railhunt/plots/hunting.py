@@ -1,4 +1,4 @@
-"""Plots of the hunting analyses (seed Figs. 11–13, 17, 21): only this layer draws."""
+"""Plots of the hunting analyses (seed Figs. 11–13): limit cycles and eigenvalues versus speed; only this layer draws."""
 from __future__ import annotations
 
 import matplotlib
@@ -9,7 +9,7 @@ import matplotlib.ticker  # noqa: E402, F401
 import matplotlib.transforms  # noqa: E402, F401
 import numpy as np  # noqa: E402
 
-from railhunt.plots.vehicle import BODY_STYLE, MIN_FONT, add_kmh_axis, body_name, legend, legend_outside  # noqa: E402
+from railhunt.plots.vehicle import BODY_STYLE, add_kmh_axis, body_name, legend_outside  # noqa: E402
 from railhunt.text import speed_pm  # noqa: E402
 
 
@@ -97,50 +97,3 @@ def plot_eigenvalues(result, n_modes: int = 3,
         for a in (ax_z, ax_f):
             a.axvline(result.critical_speed, color="r", ls="--", lw=1.2, label=crit if a is ax_z else None)
     return _speed_panels(fig, ax_z, ax_f, "damping ratio ζ [-]", "frequency [Hz]", title)
-
-
-def plot_frequencies(speeds, frequencies, klingel=None, ax=None):
-    """Dominant hunting frequency versus speed with Klingel's kinematic frequency (seed Fig. 17)."""
-    fig, ax = (plt.subplots(figsize=(7, 4)) if ax is None else (ax.figure, ax))
-    ax.plot(speeds, frequencies, "o-", ms=3, label="bogie frame 2, Welch peak")
-    if klingel is not None:
-        ax.plot(speeds, klingel, "--", label="Klingel, kinematic wheelset")
-    ax.set_xlabel("speed [m/s]")
-    ax.set_ylabel("frequency [Hz]")
-    add_kmh_axis(ax)
-    ax.grid(alpha=0.3)
-    legend(ax)
-    return fig
-
-
-def plot_bifurcation(speeds, maxima_by_start, ax=None):
-    """Local maxima of a lateral coordinate versus speed, per start (coexisting attractors)."""
-    fig, ax = (plt.subplots(figsize=(8, 4.5)) if ax is None else (ax.figure, ax))
-    markers = {"off the cycle": ("C0", "o"), "on the cycle": ("C3", "x")}
-    for name, maxima in maxima_by_start.items():
-        c, m = markers.get(name, ("k", "."))
-        for v, mx in zip(speeds, maxima):
-            mx = np.asarray(mx)
-            mx = mx[np.isfinite(mx)]
-            ax.plot(np.full(mx.size, v), 1e3 * mx, m, color=c, ms=3, label=name)
-            name = None if name is None else "_" + name
-    ax.set_xlabel("speed [m/s]")
-    ax.set_ylabel("local maxima of lateral displacement [mm]")
-    add_kmh_axis(ax)
-    ax.grid(alpha=0.3)
-    legend(ax)
-    return fig
-
-
-def plot_classes_on_bifurcation(bifurcation, chaos):
-    """The bifurcation diagram with the class of motion (chaos scan) written at each scanned speed."""
-    fig = bifurcation.plot()
-    ax = fig.axes[0]
-    colours = {"stationary": "0.5", "periodic": "C2", "quasi-periodic": "C1", "chaotic": "C3"}
-    # the class at the foot of each scanned speed (x in data, y in axes units): clear of the maxima above
-    foot = matplotlib.transforms.blended_transform_factory(ax.transData, ax.transAxes)
-    for v, label in zip(chaos.speeds, chaos.labels):
-        ax.axvline(v, color=colours.get(label, "k"), lw=0.6, alpha=0.5)
-        ax.text(v, 0.02, label, rotation=90, va="bottom", ha="right", fontsize=MIN_FONT, transform=foot,
-                color=colours.get(label, "k"))
-    return fig

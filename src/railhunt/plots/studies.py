@@ -25,7 +25,8 @@ def plot_frequency_versus_speed(result, ax=None):
     """
     fig, ax = (plt.subplots(figsize=(7.5, 4.5)) if ax is None else (ax.figure, ax))
     v = result.speeds
-    ax.plot(v, result.frequency_hz, "o-", ms=4, lw=1.2, color="C5", label="bogie frame 2, Welch peak (simulation)")
+    who = body_name(result.frequency_body) if result.frequency_body else "dominant body"
+    ax.plot(v, result.frequency_hz, "o-", ms=4, lw=1.2, color="C5", label=f"{who}, Welch peak (simulation)")
     ax.plot(v, result.klingel_hz, "s--", ms=3, lw=1, color="C0",
             label="Klingel, λ at the wheelsets' amplitude")
     ax.plot(v, result.klingel_reference_hz, ":", lw=1.2, color="0.3",

@@ -228,6 +228,8 @@ class FrequencyResult:
     r0_m, b0_m : float
         Nominal rolling radius and half the tape-circle distance [m].
     status, message : str
+    frequency_body : str
+        The body whose lateral motion gives ``frequency_hz`` (the sweep's).
     """
 
     speeds: np.ndarray
@@ -242,6 +244,7 @@ class FrequencyResult:
     b0_m: float
     status: str = "ok"
     message: str = ""
+    frequency_body: str = ""
 
     def ratio(self) -> np.ndarray:
         """Measured over Klingel (amplitude-dependent conicity) frequency [-]."""
@@ -322,4 +325,4 @@ def frequency_versus_speed(sweep: PerturbedSweep, model, *, reference_amplitude_
         msg = "no-hunting: the sweep has no speed with a dominant frequency"
     return FrequencyResult(v, f, amp_mm, lam, np.asarray(kl, dtype=float), float(reference_amplitude_mm), lam_ref,
                            np.asarray(kl_ref, dtype=float) * np.ones(v.size), r0, b0,
-                           status="ok" if k.size else "no-hunting", message=msg)
+                           status="ok" if k.size else "no-hunting", message=msg, frequency_body=sweep.frequency_body)
