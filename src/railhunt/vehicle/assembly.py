@@ -280,24 +280,22 @@ def assemble(desc: VehicleDescription, *, creep: bool = True, friction: bool = T
         ws = desc.wheelsets[i]
         for c in ("z", "roll"):
             extra.append((f"{ws.name}_{c}", _COORD_UNIT[c], f"{ws.name} {_COORD_DOC[c]}", ("ws", i, c)))
-    for name, unit, doc, owner in extra:
-        index[owner] = len(states)
-        states.append((name, unit, doc))
-        kinds.append(0)
-    for name, unit, doc, owner in extra:
-        index[("rate",) + owner] = len(states)
-        states.append((f"{name}_rate", _RATE_UNIT[unit], f"rate of {doc}"))
-        kinds.append(1)
+
+    def add_coordinates(group):
+        # the group's positions, then their rates, each block contiguous as the kernel reads them
+        for name, unit, doc, owner in group:
+            index[owner] = len(states)
+            states.append((name, unit, doc))
+            kinds.append(0)
+        for name, unit, doc, owner in group:
+            index[("rate",) + owner] = len(states)
+            states.append((f"{name}_rate", _RATE_UNIT[unit], f"rate of {doc}"))
+            kinds.append(1)
+
+    add_coordinates(extra)
     # 5. rail masses of a flexible track (docs/equations.md §T7), per wheelset and rail channel
     rails = _rail_states(desc)
-    for name, unit, doc, owner in rails:
-        index[owner] = len(states)
-        states.append((name, unit, doc))
-        kinds.append(0)
-    for name, unit, doc, owner in rails:
-        index[("rate",) + owner] = len(states)
-        states.append((f"{name}_rate", "m/s", f"rate of {doc}"))
-        kinds.append(1)
+    add_coordinates(rails)
     extra = extra + rails
     qpairs = np.array([(index[o], index[("rate",) + o]) for o in [c[3] for c in coords] + [e[3] for e in extra]],
                       dtype=np.int64).reshape(-1, 2)
