@@ -58,13 +58,6 @@ def _parameter_file(params, path) -> dict:
     return data["parameters"]
 
 
-def _merged(base: dict, over: dict) -> dict:
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = _merged(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
 def load_model(vehicle, settings=None, params=None, contact=None):
     """The assembled vehicle of ``--vehicle`` (default the Y25) with ``--params``, ``--set`` and
     ``--contact`` applied.
@@ -114,7 +107,9 @@ def _load_model(vehicle, settings, params, contact):
                                  "contact formulation")
     from railhunt.vehicle.description import load_description
 
-    changes = _merged(_parameter_file(params, path), _settings(settings))     # --set wins over the file
+    from railhunt.vehicle.parameters import merge_tables
+
+    changes = merge_tables(_parameter_file(params, path), _settings(settings))     # --set wins over the file
     description = load_description(path, parameters=changes or None)
     from railhunt.vehicle.model import VehicleModel
 

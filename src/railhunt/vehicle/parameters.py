@@ -233,13 +233,13 @@ def _parse_toml(text: str, source: str) -> dict:
         raise RailhuntInputError(f"{source}: not valid TOML ({exc})") from None
 
 
-def _merge(base: dict, changes: dict) -> dict:
+def merge_tables(base: dict, changes: dict) -> dict:
     """``base`` with ``changes`` laid over it, table by table (a copy; unknown keys are kept for
     :func:`from_dict` to name)."""
     out = dict(base)
     for key, value in changes.items():
         if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
+            out[key] = merge_tables(out[key], value)
         else:
             out[key] = value
     return out
@@ -307,7 +307,7 @@ def load_parameters(path: str | Path | None = None) -> WagonParameters:
     _resolve_paths(changes, p.resolve().parent)
     if "name" not in changes:
         changes["name"] = f"{data['name']}, changed by {p.name}"
-    return from_dict(_merge(data, changes), source=str(p))
+    return from_dict(merge_tables(data, changes), source=str(p))
 
 
 def apply_settings(params: WagonParameters, settings, source: str = "--set") -> WagonParameters:
