@@ -99,6 +99,12 @@ class StepChoice:
         """The accuracy of an automatic step was shown by its check."""
         return self.rule == "automatic" and self.checked
 
+    @property
+    def unshown(self) -> bool:
+        """An automatic step whose check did not show its accuracy (a given step is the caller's:
+        neither shown nor flagged)."""
+        return self.rule == "automatic" and not self.checked
+
     def note(self) -> str:
         """One line: the step and how it was chosen."""
         if self.rule == "given":

@@ -474,7 +474,7 @@ def flow_run(model: VehicleModel, speed: float, duration: float, settings: Branc
         out = None if dt is None else dt * max(1, math.ceil(5e-3 / dt - 1e-9))
         r = H.run(model, float(speed), float(duration), x0=x0, dt=dt, **({} if out is None else {"output_interval": out}))
         t, x, status, message, dt = r.t, r.states, r.status, r.message, r.dt
-        doubt = (r.step.note() if r.step is not None and r.step.rule == "automatic" and not r.step.checked else "")
+        doubt = r.step.note() if r.step is not None and r.step.unshown else ""
     return Settled(t, x, float(dt), message, doubt, status)
 
 

@@ -400,7 +400,7 @@ class LimitCycles:
     def steps_not_shown(self) -> dict:
         """Speed [m/s] → note, for the runs whose automatic step's accuracy the check did not show."""
         return {float(r.speed): r.step.note() for r in self.runs
-                if r.step is not None and r.step.rule == "automatic" and not r.step.checked}
+                if _step_not_shown(r)}
 
     def to_xarray(self):
         import xarray as xr
@@ -1106,12 +1106,15 @@ def nonlinear_critical_speed(model: VehicleModel, v_start: float, v_stop: float,
     return res
 
 
+def _step_not_shown(run) -> bool:
+    return run.step is not None and run.step.unshown
+
+
 def bracket_steps_not_shown(runs, bracket) -> list[str]:
     """The contradiction of a speed bracketed by runs whose automatic step's accuracy is not shown:
     the bracket's two ends are the runs the answer rests on (a run elsewhere only starts the next
     one, whose own settling forgets its error), so their steps must be shown."""
-    ends = [r for r in runs if any(abs(r.speed - b) < 1e-9 for b in bracket)
-            and r.step is not None and r.step.rule == "automatic" and not r.step.checked]
+    ends = [r for r in runs if any(abs(r.speed - b) < 1e-9 for b in bracket) and _step_not_shown(r)]
     if not ends:
         return []
     return ["the automatic step's accuracy is not shown at the bracket's end(s) "
@@ -1122,7 +1125,7 @@ def bracket_steps_not_shown(runs, bracket) -> list[str]:
 def steps_not_shown_note(runs) -> str:
     """The note a study's message ends with when some of its runs' automatic steps failed their
     check ("" when none did)."""
-    bad = sorted({r.speed for r in runs if r.step is not None and r.step.rule == "automatic" and not r.step.checked})
+    bad = sorted({r.speed for r in runs if _step_not_shown(r)})
     if not bad:
         return ""
     return (f"; the automatic step's accuracy is not shown at {len(bad)} speed(s) ("
