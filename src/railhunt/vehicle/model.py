@@ -289,23 +289,19 @@ class VehicleModel:
             d = self.rhs(0.0, x, speed)
             return np.max(np.abs(d[kinds == 1]))
 
-        if start is not None:
-            x = np.array(start, dtype=float)
-            d = self.rhs(0.0, x, speed)
-            worst = np.max(np.abs(d[kinds == 1]))
+        # the given start as it is, if it passes; else each start polished: the given one, then the
+        # rigid pose, then every vertical position pressed in by 10 µm (the Hertz law N ∝ δ^1.5 has
+        # no stiffness at first touch, and from the rigid pose the solver can follow the
+        # suspension's free vertical mode off the rails: a carbody on elastic wheelsets)
+        lowered = [k for k in positions if states[k][0].endswith("_z")]
+        starts = [] if start is None else [np.array(start, dtype=float)]
+        for sink in (0.0, 1e-5):
+            starts.append(self.zero_state())
+            starts[-1][lowered] -= sink
+        for j, x in enumerate(starts):
+            worst = np.max(np.abs(self.rhs(0.0, x, speed)[kinds == 1])) if start is not None and j == 0 else np.inf
             if worst > tol:
                 worst = solve(sym)
-                if worst > tol:
-                    worst = solve(positions)
-            if worst <= 1e3 * tol:
-                return x
-        # from the rigid pose first; then with every vertical position pressed in by 10 µm: the Hertz
-        # law N ∝ δ^1.5 has no stiffness at first touch, and from the rigid pose the solver can follow
-        # the suspension's free vertical mode off the rails (a carbody on elastic wheelsets)
-        for sink in (0.0, 1e-5):
-            x = self.zero_state()
-            x[[k for k in positions if states[k][0].endswith("_z")]] -= sink
-            worst = solve(sym)
             if worst > tol:
                 worst = solve(positions)
             if worst <= 1e3 * tol:
