@@ -375,3 +375,37 @@ def test_the_second_saddle_node_in_a_thread_gives_the_serial_answer(two_axle):
     twin = two_axle.thread_copy()
     assert twin.assembly is two_axle.assembly
     assert all(getattr(twin, a) is not getattr(two_axle, a) for a in ("p", "aux", "work", "ref", "track"))
+
+
+def test_a_stage_that_raises_stops_the_second_saddle_node_in_its_thread(monkeypatch, two_axle):
+    """Ctrl-C in the nonlinear stage: the second saddle node, running beside it, stops at its next
+    run instead of keeping the process alive until it ends (the studies are stubbed)."""
+    import threading
+    import time as _time
+
+    import railhunt.studies.vehicle_saddle as U
+
+    lin = type("Lin", (), {"critical_speed": 40.0, "frequency_hz": 3.0, "dominant_body": "bogie1",
+                           "dominant_state": "wheelset1_y", "status": "ok", "message": "ok"})()
+    runs, ended = [], threading.Event()
+
+    def endless_saddle(model, v, *, progress=None, **kw):       # one "run" every 10 ms, for ever
+        try:
+            while True:
+                progress(f"second saddle node: run {len(runs)}")
+                runs.append(1)
+                _time.sleep(0.01)
+        finally:
+            ended.set()
+
+    def interrupted(*a, **kw):
+        while len(runs) < 3:
+            _time.sleep(0.01)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(VC, "linear_stability", lambda *a, **kw: lin)
+    monkeypatch.setattr(VC, "nonlinear_critical_speed", interrupted)
+    monkeypatch.setattr(U, "second_saddle_node", endless_saddle)
+    with pytest.raises(KeyboardInterrupt):
+        VC.critical_speeds(two_axle, threads=2)
+    assert ended.wait(1.0) and len(runs) >= 3

@@ -172,6 +172,23 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
     onset, on a copy of the model (:meth:`~railhunt.vehicle.model.VehicleModel.thread_copy`; the
     same runs, so the same answer as with 1); its wall time is its own, and ``concurrent`` names it.
     """
+    import threading
+
+    cancel = threading.Event()
+    try:
+        return _critical_speeds(model, v_range=v_range, quick=quick, continuation=continuation, onset=onset,
+                                second_saddle=second_saddle, duration=duration, dt=dt, tol=tol, progress=progress,
+                                stage=stage, threads=threads, cancel=cancel)
+    finally:
+        cancel.set()       # a stage that raised (Ctrl-C) stops the thread at its next run, not at exit
+
+
+class _Cancelled(Exception):
+    """The thread's stage is stopped: the stages beside it raised."""
+
+
+def _critical_speeds(model, *, v_range, quick, continuation, onset, second_saddle, duration, dt, tol, progress,
+                     stage, threads, cancel):
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
     tol = (NONLINEAR_TOL_QUICK if quick else NONLINEAR_TOL) if tol is None else float(tol)
@@ -207,8 +224,13 @@ def critical_speeds(model: VehicleModel, *, v_range=(10.0, 250.0), quick: bool =
     if second_saddle and np.isfinite(lin.critical_speed) and _threads(threads) > 1:
         import concurrent.futures
 
+        def thread_say(label):
+            if cancel.is_set():
+                raise _Cancelled
+            say(label)
+
         pool = concurrent.futures.ThreadPoolExecutor(max_workers=1)
-        saddle = pool.submit(_second_saddle, model.thread_copy(), lin, quick, dt, say)
+        saddle = pool.submit(_second_saddle, model.thread_copy(), lin, quick, dt, thread_say)
         pool.shutdown(wait=False)
     begin("nonlinear critical speed")
     nl = nonlinear_critical_speed(model, v0, lo, step=5.0, tol=tol, duration=duration, dt=dt,
