@@ -62,10 +62,11 @@ docs: $(DOCS_STAMP)
 docs-test: $(DOCS_STAMP)
 	RAILHUNT_DOCS_BUILT=1 $(BIN)/python -m pytest -q -p no:cacheprovider tests/test_docs_site.py
 
-## make readme-numbers: run the commands behind the README's numbers and write docs/readme_numbers.json,
-## then the documentation's tables read from it (docs/validation/tables: paper, critical-speeds, cycles, chaos)
+## make readme-numbers [MACHINE="2 cores, otherwise idle"]: run the commands behind the README's numbers
+## (8-15 min) and write docs/readme_numbers.json, then the documentation's tables read from it
+## (docs/validation/tables: paper, critical-speeds, cycles, chaos)
 readme-numbers: $(STAMP)
-	$(BIN)/python docs/readme_numbers.py --out $(OUT)/readme-numbers
+	$(BIN)/python docs/readme_numbers.py --out $(OUT)/readme-numbers $(if $(MACHINE),--machine "$(MACHINE)")
 	$(BIN)/python docs/validation/make_tables.py --only paper,critical-speeds,cycles,chaos
 
 ## make validation-tables: the comparisons with outside references of docs/validation.md

@@ -1,5 +1,6 @@
 """The README's numbers are those of docs/readme_numbers.json (``make readme-numbers`` regenerates it
-from ``railhunt critical-speed`` on the Y25 wagon and the Cooperrider car).
+from ``railhunt uncertainty`` and ``railhunt critical-speed --bands`` on the Y25 wagon and the
+Cooperrider car).
 
 The README's headline table and its quoted time of ``make run`` must be exactly what
 docs/readme_numbers.py makes of the file; the speeds its Python example claims in comments must be
@@ -32,10 +33,28 @@ def test_run_time_is_the_numbers_file():
     assert _module().run_time_text(NUMBERS) in README
 
 
+def test_bands_time_is_the_numbers_file():
+    text = _module().bands_time_text(NUMBERS)
+    assert text and text in README
+
+
+@pytest.mark.parametrize("vehicle", ["y25", "cooperrider"])
+@pytest.mark.parametrize("quantity", ["linear", "nonlinear", "onset"])
+def test_each_speed_has_its_band(vehicle, quantity):
+    # issue 27: the README's critical speeds stand with their 5-95 % bands, by the precision rule
+    entry = NUMBERS[vehicle][quantity]
+    assert entry["band"][0] is not None and entry["text"] in _module().readme_table(NUMBERS)
+    lo, hi = entry["band"][0], entry["band"][1] if entry["band"][1] is not None else float("inf")
+    assert lo < hi and "±" not in entry["text"]
+
+
 def test_the_table_fails_on_a_changed_number():
     # the check above can fail: one number moved by 0.01 m/s gives another table
     changed = json.loads(json.dumps(NUMBERS))
-    changed["y25"]["linear_critical_speed_m_s"] += 0.01
+    changed["y25"]["saddle_node_upper_m_s"] += 0.01
+    assert _module().readme_table(changed) not in README
+    changed = json.loads(json.dumps(NUMBERS))
+    changed["cooperrider"]["onset"]["text"] = changed["cooperrider"]["onset"]["text"].replace("66.7", "66.8")
     assert _module().readme_table(changed) not in README
 
 

@@ -251,6 +251,19 @@ def test_command_writes_its_files(capsys, tmp_path):
     assert "linear critical speed [m/s]: mean" in out and "64 computed, 0 loaded" in out
 
 
+def test_no_cache_switches_the_run_cache_off_for_the_samples(capsys, tmp_path, monkeypatch):
+    from railhunt.solver import run_cache
+
+    monkeypatch.delenv("RAILHUNT_NO_CACHE", raising=False)       # restored after the test
+    seen = []
+    task = UQ.uncertainty_task
+    monkeypatch.setattr(UQ, "uncertainty_task", lambda *a, **k: seen.append(run_cache.enabled()) or task(*a, **k))
+    code, _, err = cli(capsys, "uncertainty", "--vehicle", "wickens_wheelset", "--vary", "conicity=0.15:0.25",
+                       "--samples", "8", "--scheduler", "serial", "--no-plots", "--no-cache", "--out", tmp_path)
+    assert code == 0, err
+    assert seen and not any(seen)
+
+
 @pytest.mark.parametrize("vary, words", [
     ("conicty=0.15:0.25", ["unknown parameter 'conicty'"]),
     ("conicity=0.25:0.15", ["LO must be below HI"]),

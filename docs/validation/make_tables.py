@@ -127,12 +127,15 @@ def paper() -> str:
             "nonlinear_critical_speed_m_s": "nonlinear critical speed (lowest sustained cycle)",
             "hunting_onset_m_s": "onset of hunting of the perturbed wagon (5 mm)",
             "saddle_node_upper_m_s": "second saddle node (jump to the large cycle)"}
+    quantity = {"linear_critical_speed_m_s": "linear", "nonlinear_critical_speed_m_s": "nonlinear",
+                "hunting_onset_m_s": "onset"}
     rows = []
     for key, label in what.items():
         v, u = numbers.get(key), numbers.get(key.replace("_m_s", "_uncertainty_m_s"))
         ours = "—" if v is None else (f"{v:.2f} ± {u:.2f}" if u else f"{v:.2f}")
-        rows.append((label, ours, f"{PAPER[key]:g}" if key in PAPER else "—"))
-    return _table(["speed [m/s]", "railhunt (`railhunt critical-speed`)", "the paper"], rows)
+        rows.append((label, ours, _band(numbers, quantity.get(key)), f"{PAPER[key]:g}" if key in PAPER else "—"))
+    return _table(["speed [m/s]", "railhunt (`railhunt critical-speed`)", "its 5–95 % band (`--bands`)", "the paper"],
+                  rows)
 
 
 # -- tables read from result files (no computation: the tests check that they equal the files) ------
@@ -155,6 +158,18 @@ def _pm(v, u, digits=2) -> str:
 
 def _bracket(b) -> str:
     return f" ({b[0]:.2f}–{b[1]:.2f})" if b and None not in b else ""
+
+
+def _band(s: dict, quantity) -> str:
+    """A quantity's 5-95 % band and the inputs it is over, as ``critical-speed --bands`` wrote it."""
+    from railhunt.studies.bands import words
+
+    e = s.get(quantity) if quantity else None
+    if not isinstance(e, dict) or "band" not in e:
+        return "—"
+    lo, hi = e["band"]
+    top = f"{hi:.1f}" if hi is not None else f"above {e.get('band_above'):g}"
+    return f"{lo:.1f}–{top} m/s over {', '.join(words(n) for n in e['over'])}"
 
 
 def _bodies(names) -> str:
@@ -184,6 +199,8 @@ def critical_speeds() -> str:
         row("onset of hunting, every wheelset 5 mm", lambda s: _pm(
             s.get("hunting_onset_m_s"), s.get("hunting_onset_uncertainty_m_s"))
             + _bracket(s.get("hunting_onset_bracket_m_s"))),
+        *(row(f"{label}: 5–95 % band over the uncertain inputs", lambda s, q=q: _band(s, q))
+          for q, label in (("linear", "linear"), ("nonlinear", "nonlinear"), ("onset", "onset"))),
         row("second saddle node (the small cycle's end)", lambda s: _pm(
             s.get("saddle_node_upper_m_s"), s.get("saddle_node_upper_uncertainty_m_s"))),
         row("runs, simulated time", lambda s: f"{s['runs']}, {s['simulated_s']:.0f} s"),

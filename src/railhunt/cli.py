@@ -1003,6 +1003,7 @@ def uncertainty_command(
     workers: Optional[int] = typer.Option(None, "--workers", help="Workers of the local cluster, at least 1 (default: all cores)."),
     connect_timeout: float = typer.Option(5.0, "--connect-timeout", help=_TIMEOUT_HELP),
     no_plots: bool = typer.Option(False, "--no-plots", help="Skip the figure."),
+    no_cache: bool = typer.Option(False, "--no-cache", help=_NO_CACHE_HELP + " The samples already in OUT/runs are still resumed."),
 ):
     """Uncertainty of the critical speeds of a described vehicle: mean, 5/50/95 % quantiles,
     first-order and total Sobol' indices over uncertain parameters, and how they converge with the
@@ -1015,6 +1016,7 @@ def uncertainty_command(
     from railhunt.studies import uncertainty as UQ
     from railhunt.text import plain
 
+    _no_cache(no_cache)
     inputs = [parse_vary(v) for v in vary or []]
     if uncertain is not None:
         inputs += read_uncertain_toml(uncertain)
