@@ -104,7 +104,7 @@ class _DeltaR:
             cand_y.append(y[k] + t)
             cand_s.append(s_nodes[k] + dr[k] * t + 0.5 * self.slope[k] * t * t)
         i = int(np.argmin(cand_s))
-        self.y_eq, s_min = float(cand_y[i]), float(cand_s[i])
+        self.y_eq = float(cand_y[i])
         if self.y_eq <= y[0] or self.y_eq >= y[-1]:
             raise RailhuntInputError(
                 "conicity: delta_r must change sign from negative to positive inside the "
