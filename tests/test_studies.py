@@ -171,8 +171,9 @@ def test_impact_stiffness_study_names_a_value_without_a_critical_speed(model, mo
                                         uncertainty=0.1 if ok else math.nan)
 
     monkeypatch.setattr(H, "nonlinear_critical_speed", search)
+    # one thread: the stub answers by the order of its calls
     res = KC.impact_stiffness_study(model, "primary.impact_stiffness", speed=25.0, factors=(1.0, 100.0),
-                                    quick=True, duration=2.0)
+                                    quick=True, duration=2.0, threads=1)
     assert res.values == [1e7, 1e9] and len(calls) == 2
     assert res.status == "warning" and res.statuses == ["ok", "failed"]
     assert "primary.impact_stiffness 1e+09 N/m: no nonlinear critical speed (failed: no sustained cycle" in res.message
@@ -181,6 +182,29 @@ def test_impact_stiffness_study_names_a_value_without_a_critical_speed(model, mo
     ds = res.to_xarray()
     assert list(ds["value"].values) == [1e7, 1e9] and ds["value"].attrs["units"] == "N/m"
     assert isinstance(res.plot(), matplotlib.figure.Figure)
+
+
+def test_impact_stiffness_values_on_threads_equal_one_after_the_other(model, monkeypatch):
+    """The values run side by side on two threads, each on a model of its own, and give what they
+    give one after the other, bit for bit: eigenvalues, steps and the runs' amplitudes on the
+    wagon's own kernel (the nonlinear search is stubbed, by the model's impact stiffness)."""
+    from railhunt.studies import vehicle_hunting as H
+    from railhunt.studies import vehicle_kclear as KC
+    from railhunt.vehicle.parameters import describe
+
+    def search(m, v_start, v_stop, **kw):
+        k = {name: v for name, v, _, _ in describe(m.params)}["primary.impact_stiffness"]
+        return H.NonlinearCriticalSpeed(m.name, "ok", "ok: stub", 17.0 + math.log10(k) / 10, (17.0, 17.5), [], [],
+                                        uncertainty=0.1)
+
+    monkeypatch.setattr(H, "nonlinear_critical_speed", search)
+    kw = dict(speed=25.0, factors=(1.0, 100.0), quick=True, duration=2.0)
+    one = KC.impact_stiffness_study(model, "primary.impact_stiffness", threads=1, **kw)
+    two = KC.impact_stiffness_study(model, "primary.impact_stiffness", threads=2, **kw)
+    assert one.values == two.values == [1e7, 1e9]
+    for name in ("linear_speeds", "critical_speeds", "amplitudes", "steps", "statuses"):
+        assert getattr(one, name) == getattr(two, name), name
+    assert one.critical_speeds == [17.7, 17.9] and all(np.isfinite(one.amplitudes))
 
 
 @pytest.mark.slow

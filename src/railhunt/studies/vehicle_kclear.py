@@ -136,16 +136,43 @@ def _f(v, digits):
     return "—" if v is None or not math.isfinite(v) else f"{v:.{digits}f}"
 
 
+def _one_value(model, key: str, k: float, *, nominal: bool, speed: float, quick: bool, tol, dt, duration: float,
+               say) -> tuple:
+    """One row of :func:`impact_stiffness_study`: the linear and nonlinear critical speeds, the
+    amplitude on the large cycle at ``speed`` and its step, with ``key`` at ``k``."""
+    from railhunt.studies import vehicle_hunting as H
+
+    say(f"{key} = {k:.3g}")
+    m = model if nominal else model_with(model, key, k)
+    lin = H.linear_stability(m, 10.0, 250.0, n_grid=25 if quick else 49)
+    v0 = 1.05 * lin.critical_speed if np.isfinite(lin.critical_speed) else 250.0
+    nl = H.nonlinear_critical_speed(m, v0, 10.0, step=5.0, tol=tol if tol is not None else (1.0 if quick else 0.25),
+                                    dt=dt, linear_speed=lin.critical_speed)
+    on = H.run(m, float(v0), duration, dt=dt)
+    r = H.run(m, float(speed), duration, x0=on.states[-1] if on.status == "ok" else None, dt=dt)
+    tail = r.t >= r.t[-1] - 5.0
+    lat = [j for j, (n, u, _) in enumerate(m.state_table()) if n.endswith("_y") and u == "m"]
+    amp = float(np.max(0.5 * np.ptp(r.states[tail][:, lat], axis=0))) if r.status == "ok" else math.nan
+    status = nl.status if r.status == "ok" else f"{nl.status}; run {r.status}"
+    return (float(k), float(lin.critical_speed), float(nl.critical_speed), float(nl.uncertainty), amp, float(r.dt),
+            status, nl.message)
+
+
 def impact_stiffness_study(model, key: str, *, speed: float, factors=FACTORS, quick: bool = False,
                            tol: float | None = None, dt: float | None = None, duration: float = 20.0,
-                           progress=None) -> ImpactStiffnessStudy:
+                           progress=None, threads: int | None = None) -> ImpactStiffnessStudy:
     """Vary the parameter ``key`` (:func:`impact_stiffness_keys`) by ``factors`` of its value; per
     value the linear critical speed (eigenvalues, 25 or 49 speeds), the nonlinear one
     (:func:`~railhunt.studies.vehicle_hunting.nonlinear_critical_speed` from 1.05 × the linear one,
     each end bisected to ``tol`` [m/s], default 1 with ``quick``, else 0.25) and the oscillation on
     the large cycle at ``speed`` [m/s]: a run of ``duration`` [s] from the state a run from 5 mm
-    settled in at 1.05 × the linear critical speed (``dt`` [s] fixes every run's step)."""
-    from railhunt.studies import vehicle_hunting as H
+    settled in at 1.05 × the linear critical speed (``dt`` [s] fixes every run's step).
+
+    The values are independent: they run on ``threads`` threads (default
+    :func:`railhunt.solver.threads.default_threads`), each on a model of its own (the nominal on a
+    :meth:`~railhunt.vehicle.model.VehicleModel.thread_copy`), with the same results as one after
+    the other."""
+    from railhunt.solver.threads import default_threads, run_threads
 
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
@@ -158,29 +185,26 @@ def impact_stiffness_study(model, key: str, *, speed: float, factors=FACTORS, qu
     else:
         base, unit = float(flat[key]), model.description.units.get(key, "-")
     out = ImpactStiffnessStudy(model.name, key, unit, float(speed), [], [], [], [], [], [], [])
-    for f in factors:
-        k = base * f
-        say(f"{key} = {k:.3g}")
-        m = model if f == 1.0 else model_with(model, key, k)
-        lin = H.linear_stability(m, 10.0, 250.0, n_grid=25 if quick else 49)
-        v0 = 1.05 * lin.critical_speed if np.isfinite(lin.critical_speed) else 250.0
-        nl = H.nonlinear_critical_speed(m, v0, 10.0, step=5.0, tol=tol if tol is not None else (1.0 if quick else 0.25),
-                                        dt=dt, linear_speed=lin.critical_speed)
-        on = H.run(m, float(v0), duration, dt=dt)
-        r = H.run(m, float(speed), duration, x0=on.states[-1] if on.status == "ok" else None, dt=dt)
-        tail = r.t >= r.t[-1] - 5.0
-        lat = [j for j, (n, u, _) in enumerate(m.state_table()) if n.endswith("_y") and u == "m"]
-        amp = float(np.max(0.5 * np.ptp(r.states[tail][:, lat], axis=0))) if r.status == "ok" else math.nan
-        out.values.append(float(k))
-        out.linear_speeds.append(float(lin.critical_speed))
-        out.critical_speeds.append(float(nl.critical_speed))
-        out.uncertainties.append(float(nl.uncertainty))
+    n = default_threads(threads)
+
+    def piece(f):
+        # the nominal value runs on the model itself, on a copy of its own beside other threads (made
+        # here, in the calling thread); every other value on a model assembled for it
+        m = model.thread_copy() if f == 1.0 and n > 1 else model
+        return lambda: _one_value(m, key, base * f, nominal=f == 1.0, speed=speed, quick=quick, tol=tol, dt=dt,
+                                  duration=duration, say=say)
+
+    for k, v_lin, v_nl, unc, amp, step, status, message in run_threads([piece(f) for f in factors], n):
+        out.values.append(k)
+        out.linear_speeds.append(v_lin)
+        out.critical_speeds.append(v_nl)
+        out.uncertainties.append(unc)
         out.amplitudes.append(amp)
-        out.steps.append(float(r.dt))
-        out.statuses.append(nl.status if r.status == "ok" else f"{nl.status}; run {r.status}")
-        if not math.isfinite(nl.critical_speed):
+        out.steps.append(step)
+        out.statuses.append(status)
+        if not math.isfinite(v_nl):
             # named, so that the range of the others is not read as covering every value
-            out.notes.append(f"{key} {k:g} {unit}: no nonlinear critical speed ({nl.message.split('; ')[0]})")
+            out.notes.append(f"{key} {k:g} {unit}: no nonlinear critical speed ({message.split('; ')[0]})")
     v = np.array(out.critical_speeds)
     spread = float(np.nanmax(v) - np.nanmin(v)) if np.any(np.isfinite(v)) else math.nan
     out.status = "ok" if all(s == "ok" for s in out.statuses) else "warning"
