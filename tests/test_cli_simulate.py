@@ -134,7 +134,7 @@ def test_adaptive_run_of_a_described_vehicle(tmp_path):
 
 @pytest.mark.parametrize("args, words", [
     (["--kclear", "1e8"], ["--kclear", "primary.impact_stiffness", "--set"]),
-    (["--params", "p.toml"], ["--params", "no file"]),
+    (["--params", "p.toml"], ["--params", "p.toml: no such file"]),
     (["--contact", "rigid"], ["--contact"]),
 ])
 def test_y25_options_on_a_described_vehicle_say_what_to_do(tmp_path, args, words):

@@ -54,7 +54,7 @@ def test_a_parameter_file_for_a_described_vehicle(capsys, tmp_path):
     assert both.description.parameters["conicity"] == 0.3 and both.description.parameters["k_lateral"] == 2e6
     for text, words in (("[parameters]\nk_latral = 1\n", ["unknown parameter 'k_latral'"]),
                         ("k_lateral = 1\n", ["one [parameters] table", "not k_lateral"]),
-                        ("[parameters\n", ["not a TOML file"])):
+                        ("[parameters\n", ["--params", "not valid TOML"])):
         mine.write_text(text)
         refused(capsys, "critical-speed", "--vehicle", "wickens_wheelset", "--params", mine, "--out", tmp_path / "o",
                 words=words)
@@ -64,7 +64,7 @@ def test_a_parameter_file_for_a_described_vehicle(capsys, tmp_path):
     (["--vehicle", "tram"], ["'tram'", "neither a file"]),
     (["--vehicle", "wickens_wheelset", "--set", "k_lateralx=1"], ["unknown parameter 'k_lateralx'"]),
     (["--vehicle", "wickens_wheelset", "--contact", "rigid"], ["--contact"]),
-    (["--vehicle", "cooperrider", "--params", "p.toml"], ["--params", "no file", "p.toml"]),
+    (["--vehicle", "cooperrider", "--params", "p.toml"], ["--params", "p.toml: no such file"]),
     (["--scheduler", "tcp://127.0.0.1:8786"], ["--scheduler", "serial"]),
 ])
 def test_vehicle_mistakes_are_one_line(capsys, tmp_path, args, words):
@@ -169,3 +169,20 @@ def test_sweep_a_described_vehicle_as_the_y25(capsys, tmp_path):
     assert "hunting_kind" in ds and ds["oscillation"].attrs["units"] == "m"
     code, out, err = cli(capsys, *args)
     assert code in (0, None) and "(0 computed, 2 loaded)" in out, err
+
+
+def test_read_toml_names_the_file_and_the_problem(tmp_path):
+    from railhunt.errors import RailhuntInputError, read_toml
+
+    f = tmp_path / "b.toml"
+    with pytest.raises(RailhuntInputError, match=r"b\.toml: no such file$"):
+        read_toml(f)
+    f.write_bytes(b"\xff\xfe[")
+    with pytest.raises(RailhuntInputError, match=r"^--params b\.toml: not a TOML file \(not UTF-8 text\)$"):
+        read_toml(f, "--params b.toml")
+    f.write_text("a = [\n")
+    with pytest.raises(RailhuntInputError, match=r"b\.toml: not valid TOML \(Invalid value") as err:
+        read_toml(f)
+    assert "\n" not in str(err.value)
+    f.write_text("[parameters]\nk = 2.0\n")
+    assert read_toml(f) == {"parameters": {"k": 2.0}}

@@ -40,17 +40,12 @@ def _parameter_file(params, path) -> dict:
     against the description like ``--set``."""
     if params is None:
         return {}
-    import tomllib
-
     from pathlib import Path
 
+    from railhunt.errors import read_toml
+
     f = Path(params)
-    try:
-        data = tomllib.loads(f.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RailhuntInputError(f"--params: no file {str(f)!r}") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-        raise RailhuntInputError(f"--params: {f.name} is not a TOML file: {str(e).splitlines()[0]}") from None
+    data = read_toml(f, f"--params {f}")
     other = sorted(k for k in data if k != "parameters")
     if other or not isinstance(data.get("parameters"), dict):
         raise RailhuntInputError(f"--params: {f.name} must hold one [parameters] table (names of {path.name}'s "

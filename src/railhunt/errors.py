@@ -18,3 +18,22 @@ def positive_values(name: str, values, unit: str) -> list[float]:
     if not out or any(not (math.isfinite(v) and v > 0) for v in out):
         raise RailhuntInputError(f"{name} must be finite and > 0 [{unit}]")
     return out
+
+
+def read_toml(path, what: str | None = None) -> dict:
+    """The tables of the TOML file ``path``; a missing, unreadable or invalid file is a one-line
+    input error naming ``what`` (default: the path) and the problem."""
+    import tomllib
+    from pathlib import Path
+
+    name = what or str(path)
+    try:
+        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RailhuntInputError(f"{name}: no such file") from None
+    except UnicodeDecodeError:
+        raise RailhuntInputError(f"{name}: not a TOML file (not UTF-8 text)") from None
+    except OSError as exc:
+        raise RailhuntInputError(f"{name}: cannot read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise RailhuntInputError(f"{name}: not valid TOML ({str(exc).splitlines()[0]})") from None

@@ -21,13 +21,12 @@ monomial coefficients of order one whatever the inputs' units.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from railhunt.errors import RailhuntInputError
+from railhunt.errors import RailhuntInputError, read_toml
 
 __all__ = ["Uncertain", "Statistics", "parse_vary", "read_uncertain_toml", "uncertain_from_table", "design",
            "analyse", "runs_per_sample", "METHODS", "QUANTILES"]
@@ -200,12 +199,7 @@ def read_uncertain_toml(path) -> list[Uncertain]:
     name either quoted (``[uncertain."primary.stiffness"]``) or as nested tables
     (``[uncertain.primary.stiffness]``)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise RailhuntInputError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise RailhuntInputError(f"{path}: cannot read ({exc.strerror})") from None
+    data = read_toml(path)
     extra = sorted(set(data) - {"uncertain"})
     if extra:
         raise RailhuntInputError(f"{path}: unknown section '{extra[0]}' (the file holds [uncertain.<name>] tables)")

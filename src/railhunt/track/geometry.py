@@ -13,13 +13,12 @@ Sign conventions (those of the vehicle, docs/equations.md: x forward, y to the l
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from railhunt.errors import RailhuntInputError
+from railhunt.errors import RailhuntInputError, read_toml
 
 #: Cant base [m]: the distance between the running-circle (rail) centres of standard gauge over which a
 #: cant height D is measured, sin φ = D / 1500 mm (EN 13803:2017 §3 "cant" and Annex: e = 1500 mm for
@@ -267,12 +266,7 @@ def track_from_toml(section: dict, source: str = "[track]") -> tuple[Track, floa
 def read_track_toml(path) -> tuple[Track, float]:
     """The ``[track]`` section of a TOML file (:func:`track_from_toml`)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RailhuntInputError(f"{path}: no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise RailhuntInputError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path)
     if "track" not in data:
         raise RailhuntInputError(f"{path}: no [track] section")
     return track_from_toml(data["track"], str(path))

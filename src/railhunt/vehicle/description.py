@@ -17,12 +17,11 @@ import ast
 import copy
 import math
 import operator
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from railhunt.errors import RailhuntInputError
+from railhunt.errors import RailhuntInputError, read_toml
 
 AXES = ("x", "y", "z")
 COORDINATES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -260,12 +259,7 @@ def description_path(name_or_file) -> Path:
 
 
 def read_description_toml(path: Path) -> dict:
-    try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise RailhuntInputError(f"{path}: not valid TOML ({exc})") from None
-    except OSError as exc:
-        raise RailhuntInputError(f"{path}: cannot read ({exc.strerror})") from None
+    return read_toml(path)
 
 
 def load_description(vehicle="y25_empty", parameters: dict | None = None) -> VehicleDescription:
