@@ -430,9 +430,11 @@ class Builder:
                           "side_bearer with a finite clearance and an impact stiffness given by a parameter).")
             return
         speed = self.run_speeds()[0]
+        # one thread: the report's sections already run side by side on the cores, and the continuation
+        # beside this section is the report's longest (threads here would take its share of them)
         res = KC.impact_stiffness_study(self.model, keys[0], speed=speed, quick=self.quick, dt=self.dt,
                                         tol=NONLINEAR_TOL[0 if self.quick else 1],
-                                        duration=self.duration,
+                                        duration=self.duration, threads=1,
                                         progress=lambda label: self.progress(f"impact stiffness: {label}"))
         self.store["kclear"] = res
         self.numbers["kclear"] = res.summary()
