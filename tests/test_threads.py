@@ -49,3 +49,15 @@ def test_an_error_stops_the_pieces_not_started_and_is_raised():
 def test_default_threads():
     assert default_threads(3) == 3 and default_threads(0) == 1
     assert 1 <= default_threads() <= 2
+
+
+def test_copy_for_thread_copies_only_beside_other_threads():
+    from railhunt.solver.threads import copy_for_thread
+
+    class Model:
+        def thread_copy(self):
+            return ("copy of", self)
+
+    m = Model()
+    assert copy_for_thread(m, 1) is m
+    assert copy_for_thread(m, 2) == ("copy of", m)

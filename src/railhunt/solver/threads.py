@@ -12,13 +12,19 @@ from __future__ import annotations
 import os
 import threading
 
-__all__ = ["default_threads", "run_threads"]
+__all__ = ["copy_for_thread", "default_threads", "run_threads"]
 
 
 def default_threads(threads=None) -> int:
     """``threads`` as a count >= 1; None: the cores of this machine, at most 2 (the ensemble and the
     report are measured on 2 cores; more threads than cores only share them)."""
     return max(1, int(threads if threads is not None else min(2, os.cpu_count() or 1)))
+
+
+def copy_for_thread(model, threads=None):
+    """``model`` itself where the pieces run one after the other (:func:`default_threads` of
+    ``threads`` is 1), else its ``thread_copy()``: scratch arrays of its own for a piece on a thread."""
+    return model if default_threads(threads) <= 1 else model.thread_copy()
 
 
 def run_threads(calls, threads=None, *, cancel: threading.Event | None = None) -> list:

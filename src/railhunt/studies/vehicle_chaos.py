@@ -94,7 +94,7 @@ import numpy as np
 from railhunt.dynamics.chaos import (LyapunovResult, MotionClass, classify_motion, lyapunov_dopri5,
                                      lyapunov_rk4, poincare_section)
 from railhunt.errors import RailhuntInputError, positive_values
-from railhunt.solver.threads import default_threads, run_threads
+from railhunt.solver.threads import copy_for_thread, run_threads
 from railhunt.studies.hunting_threshold import HUNTING_THRESHOLD
 from railhunt.text import speed_g, stopped
 from railhunt.vehicle import kernel as K
@@ -633,11 +633,6 @@ class ChaosScanResult:
         from railhunt.plots import chaos as plots_chaos
 
         return plots_chaos.plot_chaos_scan(self, **kwargs)
-
-
-def copy_for_thread(model, threads):
-    """``model`` itself where the pieces run one after the other, else a copy with scratch of its own."""
-    return model if default_threads(threads) <= 1 else model.thread_copy()
 
 
 def _announced(progress, value, fn, *args, **kw):

@@ -172,7 +172,7 @@ def impact_stiffness_study(model, key: str, *, speed: float, factors=FACTORS, qu
     :func:`railhunt.solver.threads.default_threads`), each on a model of its own (the nominal on a
     :meth:`~railhunt.vehicle.model.VehicleModel.thread_copy`), with the same results as one after
     the other."""
-    from railhunt.solver.threads import default_threads, run_threads
+    from railhunt.solver.threads import copy_for_thread, default_threads, run_threads
 
     t0 = time.perf_counter()
     say = progress or (lambda s: None)
@@ -190,7 +190,7 @@ def impact_stiffness_study(model, key: str, *, speed: float, factors=FACTORS, qu
     def piece(f):
         # the nominal value runs on the model itself, on a copy of its own beside other threads (made
         # here, in the calling thread); every other value on a model assembled for it
-        m = model.thread_copy() if f == 1.0 and n > 1 else model
+        m = copy_for_thread(model, n) if f == 1.0 else model
         return lambda: _one_value(m, key, base * f, nominal=f == 1.0, speed=speed, quick=quick, tol=tol, dt=dt,
                                   duration=duration, say=say)
 
