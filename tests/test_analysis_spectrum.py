@@ -48,3 +48,18 @@ def test_klingel_frequency():
 def test_plot():
     t = np.arange(1000) * 0.01
     assert dominant_frequency(t, np.sin(2 * np.pi * 2.0 * t)).plot().axes
+
+
+@pytest.mark.parametrize("n, nperseg", [(1000, 250), (1001, 250), (999, 251), (64, 64), (100, 17)])
+def test_welch_psd_equals_scipy_welch(n, nperseg):
+    """The numpy Welch estimate behind dominant_frequency gives scipy.signal.welch's numbers
+    (its defaults: periodic Hann, half overlap, constant detrend, one-sided density)."""
+    import scipy.signal
+
+    from railhunt.dynamics.spectrum import welch_psd
+
+    y = np.random.default_rng(n).standard_normal(n) + 3.0
+    f, p = welch_psd(y, 200.0, nperseg)
+    f_ref, p_ref = scipy.signal.welch(y, fs=200.0, nperseg=nperseg)
+    np.testing.assert_array_equal(f, f_ref)
+    np.testing.assert_allclose(p, p_ref, rtol=1e-12, atol=1e-14 * p_ref.max())

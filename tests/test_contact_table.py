@@ -84,6 +84,27 @@ def test_netcdf_roundtrip(default_table, tmp_path):
     np.testing.assert_array_equal(back.profiles["rail_left"].z, default_table.profiles["rail_left"].z)
 
 
+def test_npz_roundtrip_equals_the_netcdf_one(default_table, tmp_path):
+    """The cache's .npz archive gives back the same table as the documented netCDF file: columns,
+    attributes and profiles; written atomically; a damaged archive is an input error."""
+    back = ContactTable.load_npz(default_table.save_npz(tmp_path / "table.npz"))
+    assert not list(tmp_path.glob("*.tmp"))
+    ref = ContactTable.load_netcdf(default_table.save_netcdf(tmp_path / "table.nc"))
+    np.testing.assert_array_equal(back.y, ref.y)
+    for name, *_ in COLUMNS:
+        np.testing.assert_array_equal(back[name], ref[name], err_msg=name)
+    assert back.attrs == ref.attrs
+    assert set(back.profiles) == set(ref.profiles)
+    for which, prof in ref.profiles.items():
+        assert back.profiles[which].name == prof.name
+        np.testing.assert_array_equal(back.profiles[which].y, prof.y)
+        np.testing.assert_array_equal(back.profiles[which].z, prof.z)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not an archive")
+    with pytest.raises(RailhuntInputError, match="not a readable contact table archive"):
+        ContactTable.load_npz(bad)
+
+
 def test_xarray_units_and_long_names(default_table):
     ds = default_table.to_xarray()
     assert "y" in ds.coords and ds["y"].attrs["units"] == "mm"

@@ -20,7 +20,7 @@ import numpy as np
 
 from railhunt.contact.geometry import TrackGeometry, rigid_contact
 from railhunt.errors import RailhuntInputError
-from railhunt.fileio import atomic_path, netcdf_engine, write_netcdf_atomic
+from railhunt.fileio import atomic_path, jsonable, write_netcdf_atomic
 from railhunt.profiles.base import Profile
 
 #: Default shear modulus of wheel and rail steel [Pa] (model notes, *assumption*).
@@ -319,13 +319,53 @@ class ContactTable:
         if not path.is_file():
             raise RailhuntInputError(f"{path}: contact table file not found")
         try:
-            with xr.open_dataset(path, engine=netcdf_engine()) as ds:
+            with xr.open_dataset(path) as ds:
                 ds.load()
                 return cls.from_xarray(ds)
         except RailhuntInputError:
             raise
         except (OSError, ValueError, TypeError, KeyError) as exc:
             raise RailhuntInputError(f"{path}: not a readable netCDF contact table ({type(exc).__name__})") from None
+
+    # -- numpy (.npz): the cache's format -------------------------------------------------
+    def save_npz(self, path) -> Path:
+        """Write the table as a numpy ``.npz`` archive, atomically: what :func:`load_npz` reads.
+
+        The on-disk cache of rolled tables (:mod:`railhunt.vehicle.tables`) uses this format, since
+        reading it needs neither xarray nor HDF5 (0.4 s of every command that builds a vehicle);
+        :meth:`save_netcdf` is the documented file for users. Same contents: the columns, the
+        profiles and the attributes (in JSON)."""
+        import json
+
+        arrays = {"y": self.y, **{f"column_{n}": self.data[n] for n, *_ in COLUMNS}}
+        for which, prof in self.profiles.items():
+            arrays[f"profile_{which}_y"] = prof.y
+            arrays[f"profile_{which}_z"] = prof.z
+        attrs = {k: int(v) if isinstance(v, bool) else v for k, v in self.attrs.items()}
+        meta = {"attrs": jsonable(attrs), "profiles": {w: p.name for w, p in self.profiles.items()}}
+        arrays["meta"] = np.array(json.dumps(meta))
+        path = Path(path)
+        with atomic_path(path, ".npz.tmp") as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **arrays)
+        return path
+
+    @classmethod
+    def load_npz(cls, path) -> "ContactTable":
+        """Read a table written by :meth:`save_npz`."""
+        import json
+
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                meta = json.loads(str(z["meta"]))
+                data = {n: z[f"column_{n}"] for n, *_ in COLUMNS}
+                profiles = {w: Profile(name, w.split("_")[0], z[f"profile_{w}_y"], z[f"profile_{w}_z"])
+                            for w, name in meta["profiles"].items()}
+                y = z["y"]
+        except (OSError, ValueError, KeyError) as exc:
+            raise RailhuntInputError(f"{path}: not a readable contact table archive ({type(exc).__name__})") from None
+        return cls(y, data, meta["attrs"], profiles)
 
     # -- CSV -------------------------------------------------------------------------
     def to_csv(self, path) -> Path:

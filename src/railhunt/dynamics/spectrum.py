@@ -4,7 +4,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 from railhunt.errors import RailhuntInputError
 
@@ -89,6 +88,46 @@ class DominantFrequency:
         return plot_spectrum(self, ax=ax, **kwargs)
 
 
+def welch_psd(y, fs, nperseg):
+    """One-sided power spectral density by Welch's method, with ``scipy.signal.welch``'s defaults.
+
+    Parameters
+    ----------
+    y : ndarray, shape (n,)
+        Signal (any unit), n ≥ ``nperseg``.
+    fs : float
+        Sampling rate [Hz].
+    nperseg : int
+        Segment length [samples].
+
+    Returns
+    -------
+    f : ndarray
+        Frequencies [Hz], 0 to fs/2 in steps of fs/nperseg.
+    p : ndarray
+        PSD [signal unit² / Hz].
+
+    Notes
+    -----
+    Welch (1967): periodic Hann segments overlapping by ``nperseg // 2``, each one's mean removed,
+    averaged periodograms, scaled by 1/(fs Σw²) and doubled except at 0 and fs/2; the same numbers
+    as ``scipy.signal.welch(y, fs, nperseg=nperseg)`` (tests/test_analysis_spectrum.py). Written in numpy
+    because importing ``scipy.signal`` costs half a second, more than a short ``simulate`` run
+    takes, and every run's summary needs this spectrum.
+    """
+    y = np.asarray(y, dtype=float)
+    step = nperseg - nperseg // 2
+    n_seg = (y.size - nperseg // 2) // step
+    w = 0.5 - 0.5 * np.cos(2.0 * np.pi * np.arange(nperseg) / nperseg)      # periodic Hann
+    starts = step * np.arange(n_seg)
+    seg = y[starts[:, None] + np.arange(nperseg)[None, :]]
+    seg = seg - seg.mean(axis=1, keepdims=True)
+    spec = np.abs(np.fft.rfft(seg * w, axis=1)) ** 2
+    p = spec.mean(axis=0) / (fs * np.sum(w * w))
+    p[1:nperseg // 2 + (nperseg % 2)] *= 2.0      # one-sided: every bin but 0 and an even length's fs/2
+    return np.fft.rfftfreq(nperseg, 1.0 / fs), p
+
+
 def dominant_frequency(t, y, *, nperseg: int | None = None, min_frequency_hz: float = 0.0,
                        max_frequency_hz: float | None = None) -> DominantFrequency:
     """Dominant frequency of a uniformly sampled signal by Welch's method.
@@ -135,7 +174,7 @@ def dominant_frequency(t, y, *, nperseg: int | None = None, min_frequency_hz: fl
     if nperseg is None:
         nperseg = max(8, (t.size // 4) // 2 * 2)
     nperseg = int(min(nperseg, t.size))
-    f, p = scipy.signal.welch(y, fs=fs, nperseg=nperseg)
+    f, p = welch_psd(y, fs, nperseg)
     res = fs / nperseg
     band = f >= min_frequency_hz
     if max_frequency_hz is not None:

@@ -389,12 +389,13 @@ class SimulationResult:
         import xarray as xr
 
         lay = self.layout
-        ds = xr.Dataset(coords={"time": ("time", self.t, {"units": "s", "long_name": "time"}),
-                                "wheel": ("wheel", lay.wheel_labels)})
-        for k, (name, unit, doc) in enumerate(lay.states):
-            ds[name] = ("time", self.states[:, k], {"units": unit, "long_name": doc})
-        for name, unit, doc, idx, coef in lay.derived:
-            ds[name] = ("time", self.states[:, idx] @ coef, {"units": unit, "long_name": doc})
+        # the states in one constructor: a Dataset merges on every item set (0.09 s for 110 states)
+        states = {name: ("time", self.states[:, k], {"units": unit, "long_name": doc})
+                  for k, (name, unit, doc) in enumerate(lay.states)}
+        states.update({name: ("time", self.states[:, idx] @ coef, {"units": unit, "long_name": doc})
+                       for name, unit, doc, idx, coef in lay.derived})
+        ds = xr.Dataset(states, coords={"time": ("time", self.t, {"units": "s", "long_name": "time"}),
+                                        "wheel": ("wheel", lay.wheel_labels)})
         for name, unit in zip(L.WHEEL_AUX, L.WHEEL_AUX_UNITS):
             ds[name] = (("time", "wheel"), self.wheel(name),
                         {"units": unit, "long_name": _WHEEL_WORDS.get(name, f"wheel {name.replace('_', ' ')}")})

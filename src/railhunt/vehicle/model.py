@@ -49,6 +49,7 @@ class VehicleModel:
         self.work = np.zeros(K.work_size(a.iw.shape[0], a.bb.shape[0], a.blk.shape[0]))
         self.ref = np.zeros((5, max(int(a.g[K.G_NK]), a.ji.shape[0], 1)))
         self.track = track_tables.straight_table()   # the kernel's track table (railhunt.track.table)
+        self._equilibria = {}          # static_equilibrium's solutions by _equilibrium_key
 
     def set_flexible_track(self, flexible_track):
         """Put the vehicle on a flexible track (rail masses on springs and dampers under every wheel,
@@ -258,6 +259,31 @@ class VehicleModel:
 
         On a curved track (:meth:`set_track`) the steady state in the curve: :meth:`steady_state`.
         """
+        # a run asks for it more than once (its start, the step's sizing, the static wheel loads):
+        # solved once per model state, speed and start (0.15 s each on the Y25)
+        key = self._equilibrium_key(speed, tol, start)
+        x = self._equilibria.get(key)
+        if x is None:
+            x = self._solve_static_equilibrium(speed, tol, start)
+            if len(self._equilibria) >= 32:
+                self._equilibria.clear()
+            self._equilibria[key] = x.copy()
+        return x.copy()
+
+    def _equilibrium_key(self, speed, tol, start) -> str:
+        """A digest of everything the right-hand side reads (parameters, assembly, track) and the
+        arguments: a model changed in place since gets a new key."""
+        import hashlib
+
+        h = hashlib.sha256(repr((float(speed), float(tol))).encode())
+        for k, arr in enumerate(self.args([0.0], [float(speed)])):
+            if k not in (6, 7, 8):          # aux, work and ref are outputs and scratch
+                h.update(np.ascontiguousarray(arr).tobytes())
+        if start is not None:
+            h.update(np.ascontiguousarray(start, dtype=float).tobytes())
+        return h.hexdigest()
+
+    def _solve_static_equilibrium(self, speed, tol, start):
         from scipy.optimize import least_squares
 
         if self.track[0, track_tables.TH_ACTIVE] > 0.5:

@@ -45,16 +45,16 @@ def profile_contact_table(wheel, rail, inclination, gauge, tape_circle_distance,
 
     key = dict(wheel=wheel, rail=rail, rail_inclination=inclination, gauge=gauge, y_max=y_max, dy=dy,
                shear_modulus=shear_modulus, poisson_ratio=poisson_ratio, r0=wheel_radius,
-               b0=0.5 * tape_circle_distance, n0=nominal_load, version=5)
+               b0=0.5 * tape_circle_distance, n0=nominal_load, version=6)
     for prof in ("wheel", "rail"):
         path = Path(key[prof])
         if path.is_file():
             key[prof + "_sha"] = hashlib.sha256(path.read_bytes()).hexdigest()
     digest = hashlib.sha256(json.dumps(key, sort_keys=True).encode()).hexdigest()[:16]
-    cfile = _cache_dir() / f"contact_{digest}.nc"
+    cfile = _cache_dir() / f"contact_{digest}.npz"
     if cache and cfile.is_file():
         try:
-            return ContactTable.load_netcdf(cfile)
+            return ContactTable.load_npz(cfile)
         except Exception:       # a corrupt cache entry is recomputed
             pass
     wheel_p = builtin_profile(wheel, "wheel")
@@ -72,7 +72,7 @@ def profile_contact_table(wheel, rail, inclination, gauge, tape_circle_distance,
     if cache:
         try:
             cfile.parent.mkdir(parents=True, exist_ok=True)
-            table.save_netcdf(cfile)
+            table.save_npz(cfile)
         except OSError:
             pass
     return table
