@@ -146,3 +146,24 @@ def test_centred_symmetric_vehicle_stays_exactly_centred():
         for k in (0, 3, 7):
             d = m.rhs(0.0, x * (1 + 1e-13 * k), 40.0)       # symmetric: lateral, roll and yaw stay 0
             assert np.all(np.abs(d[lateral]) <= bound), (form, k, d[lateral])
+
+
+def test_static_equilibrium_is_solved_again_after_the_model_changes():
+    """static_equilibrium keeps its solutions by everything the right-hand side reads: asked again it
+    gives the same state, and after a change in place (gravity, a speed, a spring) it solves again,
+    the same state as a solve from scratch, not the one kept from before."""
+    from pathlib import Path
+
+    from railhunt.vehicle.model import VehicleModel
+
+    m = VehicleModel(Path(__file__).parent / "data" / "vehicles" / "two_axle.toml")
+    x1 = m.static_equilibrium(25.0)
+    np.testing.assert_array_equal(m.static_equilibrium(25.0), x1)
+    x1[:] = 0.0                                   # the caller's copy, not the kept one
+    assert np.any(m.static_equilibrium(25.0) != 0.0)
+    m.p[K.G_GRAVITY] *= 1.1
+    x2 = m.static_equilibrium(25.0)
+    np.testing.assert_array_equal(x2, m._solve_static_equilibrium(25.0, 1e-9, None))
+    m.p[K.G_GRAVITY] /= 1.1
+    z = [k for k, row in enumerate(m.state_table()) if row[0].endswith("_z")]
+    assert np.max(np.abs(x2[z] - m.static_equilibrium(25.0)[z])) > 1e-6      # heavier: lower
