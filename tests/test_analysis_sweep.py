@@ -166,3 +166,24 @@ def test_a_scheduler_that_does_not_answer_is_an_input_error_and_leaves_dask_alon
     # writing a run file goes through dask's scheduler lookup: it must not find the dead client
     res = run_sweep(failing_task, [1.0], out_dir=tmp_path, scheduler="serial")
     assert res.status == "ok"
+
+
+def test_netcdf_files_are_netcdf3_and_keep_what_netcdf3_cannot_hold(tmp_path):
+    """write_netcdf_atomic writes netCDF3 (every reader opens it, and it is 10x faster to write than
+    netCDF4 for many variables); a value netCDF3 cannot hold (an integer beyond 32 bits, such as a
+    large seed) is kept exactly, in a netCDF4 file; both read back identical."""
+    import numpy as np
+
+    from railhunt.fileio import write_netcdf_atomic
+
+    ds = xr.Dataset({"y": ("t", np.linspace(0.0, 1.0, 5), {"units": "m", "long_name": "ΣY, µ"})},
+                    coords={"wheel": ("wheel", ["wheelset1_left", "w2"])}, attrs={"seed": 7, "note": "°"})
+    small = write_netcdf_atomic(ds, tmp_path / "small.nc")
+    assert small.read_bytes()[:3] == b"CDF"                      # netCDF3's signature
+    assert xr.load_dataset(small).identical(ds)
+    big = ds.assign_attrs(seed=5_000_000_000)
+    path = write_netcdf_atomic(big, tmp_path / "big.nc")
+    assert path.read_bytes()[:4] == b"\x89HDF"                   # netCDF4 (HDF5)
+    back = xr.load_dataset(path)
+    assert back.attrs["seed"] == 5_000_000_000 and back.identical(big)
+    assert not list(tmp_path.glob("*.tmp"))

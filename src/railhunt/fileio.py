@@ -13,14 +13,15 @@ from pathlib import Path
 
 
 def netcdf_engine() -> str:
-    """The xarray engine railhunt writes netCDF files with: ``"scipy"``, netCDF3 (64-bit offset).
+    """The xarray engine railhunt writes netCDF files with first: ``"scipy"``, netCDF3 (64-bit offset).
 
     Every netCDF reader opens these files. railhunt's datasets are float and small-integer arrays
     with string attributes, which netCDF3 holds unchanged (a dataset written and read back is
-    ``identical``); xarray stores an int64 as int32 where it fits and refuses it where it does not.
-    The netCDF4 writer (``h5netcdf``) takes 0.3–0.5 s for the 125 variables of a simulation's
-    ``result.nc``, its per-variable HDF5 bookkeeping, against 0.02–0.04 s here. Files are read with
-    xarray's own choice of engine, so netCDF4 files (older outputs) still open."""
+    ``identical``). The netCDF4 writer (``h5netcdf``) takes 0.3–0.5 s for the 125 variables of a
+    simulation's ``result.nc``, its per-variable HDF5 bookkeeping, against 0.02–0.04 s here. A
+    dataset netCDF3 cannot hold (an integer beyond 32 bits, e.g. a large ``--seed``) is written as
+    netCDF4 instead (:func:`write_netcdf_atomic`); files are read with xarray's own choice of engine,
+    so either kind opens."""
     return "scipy"
 
 
@@ -53,9 +54,15 @@ def write_text_atomic(path, text: str) -> Path:
 
 
 def write_netcdf_atomic(ds, path) -> Path:
-    """Write an xarray Dataset to ``path`` atomically (engine :func:`netcdf_engine`)."""
+    """Write an xarray Dataset to ``path`` atomically: netCDF3 (:func:`netcdf_engine`), or netCDF4
+    (``h5netcdf``) where netCDF3 cannot hold a value (an integer beyond 32 bits)."""
     with atomic_path(path, ".nc.tmp") as tmp:
-        ds.to_netcdf(tmp, engine=netcdf_engine())
+        try:
+            ds.to_netcdf(tmp, engine=netcdf_engine())
+        except ValueError as exc:
+            if "int32" not in str(exc):
+                raise
+            ds.to_netcdf(tmp, engine="h5netcdf")
     return Path(path)
 
 

@@ -25,7 +25,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 import xarray as xr
 
-from railhunt.fileio import atomic_path, netcdf_engine
+from railhunt.fileio import netcdf_engine, write_netcdf_atomic
 
 from railhunt.errors import RailhuntInputError
 
@@ -124,18 +124,12 @@ class SweepResult:
         return plot_sweep(self, variable, ax=ax, **kwargs)
 
 
-def _write_atomic(ds: xr.Dataset, path: Path, engine: str) -> None:
-    """Write ``ds`` to ``path`` atomically (:func:`railhunt.fileio.atomic_path`)."""
-    with atomic_path(path, ".nc.tmp") as tmp:
-        ds.to_netcdf(tmp, engine=engine)
-
-
-def _load_run(path: Path, key: str, fingerprint: str, engine: str):
+def _load_run(path: Path, key: str, fingerprint: str):
     """Load a saved run; return (dataset or None, reason it was not usable)."""
     if not path.is_file():
         return None, "missing"
     try:
-        ds = xr.load_dataset(path, engine=engine)
+        ds = xr.load_dataset(path)
     except Exception as exc:  # corrupt, truncated, or not a netCDF file
         return None, f"unreadable ({type(exc).__name__})"
     if ds.attrs.get(_KEY_ATTR) != key:
@@ -222,7 +216,6 @@ def run_sweep(task: Callable[..., xr.Dataset], values: Sequence, *, out_dir, sch
         if np.ndim(v) != 0:
             raise RailhuntInputError(f"sweep value {v!r} is not a scalar")
     fp = fingerprint if fingerprint is not None else _fingerprint(task, task_kwargs)
-    engine = netcdf_engine()
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
@@ -232,7 +225,7 @@ def run_sweep(task: Callable[..., xr.Dataset], values: Sequence, *, out_dir, sch
     for v, k in zip(values, keys):
         ds = None
         if out is not None:
-            ds, _ = _load_run(run_path(out, v), k, fp, engine)
+            ds, _ = _load_run(run_path(out, v), k, fp)
         if ds is None:
             todo.append((v, k))
         else:
@@ -261,8 +254,8 @@ def run_sweep(task: Callable[..., xr.Dataset], values: Sequence, *, out_dir, sch
             ds.attrs[_FINGERPRINT_ATTR] = fp
             if out is not None:
                 path = run_path(out, value)
-                _write_atomic(ds, path, engine)
-                ds = xr.load_dataset(path, engine=engine)  # identical to what a resume loads
+                write_netcdf_atomic(ds, path)
+                ds = xr.load_dataset(path)  # identical to what a resume loads
             results[key] = ds
             recomputed.append(value)
         done += 1
