@@ -90,8 +90,8 @@ def test_a_worker_builds_the_same_vehicle(wagon):
     mine = VehicleModel(TWO_AXLE, parameters={"k_lateral": 6e5})
     for model in (wagon, mine, WagonModel(load_parameters().replace(**{"primary.impact_stiffness": 2e8}))):
         SW.model_from_recipe.cache_clear()
-        assert C.model_digest(SW.model_from_recipe(SW.model_recipe(model))) == C.model_digest(model)
-    assert C.model_digest(mine) != C.model_digest(wagon)
+        assert SW.model_from_recipe(SW.model_recipe(model)).digest() == model.digest()
+    assert mine.digest() != wagon.digest()
 
 
 def test_the_sweep_of_a_described_vehicle(wagon, tmp_path):

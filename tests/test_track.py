@@ -110,10 +110,11 @@ def test_curve_on_the_api_and_the_python_kernel_agree():
 def _free_coned_wheelset():
     """Wickens' coned wheelset (built-in wickens_wheelset: λ = 0.2, r0 = 0.46 m, b0 = 0.75 m, linear
     creep f11 = f22 = 1e7 N, no spin creep, no gravitational stiffness) with its springs removed."""
-    from railhunt.vehicle.description import build_description, description_path, read_description_toml
+    from railhunt.errors import read_toml
+    from railhunt.vehicle.description import build_description, description_path
 
     path = description_path("wickens_wheelset")
-    data = read_description_toml(path)
+    data = read_toml(path)
     data.pop("element")
     for key in ("k_lateral", "k_longitudinal", "spring_spacing"):
         data["parameters"].pop(key)

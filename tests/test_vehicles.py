@@ -16,7 +16,8 @@ from railhunt.dynamics.linear import eigen_analysis, jacobian, linear_critical_s
 from railhunt.dynamics.spectrum import klingel_frequency
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle import kernel as K
-from railhunt.vehicle.description import build_description, builtin_vehicles, description_path, read_description_toml
+from railhunt.errors import read_toml
+from railhunt.vehicle.description import build_description, builtin_vehicles, description_path
 from railhunt.vehicle.model import VehicleModel
 
 REPO = Path(__file__).resolve().parents[1]
@@ -76,7 +77,7 @@ def test_kinematic_frequency_is_klingels_on_the_assembly():
 
 # --- descriptions: one-line errors ------------------------------------------------------------
 def _wickens_data():
-    return read_description_toml(description_path("wickens_wheelset"))
+    return read_toml(description_path("wickens_wheelset"))
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -112,7 +113,7 @@ def test_a_changed_value_of_nan_names_the_parameter_and_the_set_option():
 @pytest.mark.parametrize("value", [-5.0, "-d2"])
 def test_negative_damping_is_an_error_as_negative_mass_is(value):
     """A damper with a negative coefficient (a number, or a parameter's negative) is refused by name."""
-    data = read_description_toml(description_path("cooperrider"))
+    data = read_toml(description_path("cooperrider"))
     item = next(e for e in data["element"] if "damping" in e)
     item["damping"] = value
     with pytest.raises(RailhuntInputError) as err:
@@ -124,7 +125,7 @@ def test_negative_damping_is_an_error_as_negative_mass_is(value):
 
 def test_element_errors_name_the_expanded_element():
     """A mirrored element's message names it as the outputs do (left/right), not by its template."""
-    data = read_description_toml(description_path("cooperrider"))
+    data = read_toml(description_path("cooperrider"))
     item = next(e for e in data["element"] if e.get("mirror") and "{side}" in e["name"] and "stiffness" in e)
     item["stiffness"] = -1.0
     with pytest.raises(RailhuntInputError) as err:
@@ -138,7 +139,7 @@ def test_element_errors_name_the_expanded_element():
 
 def test_no_static_equilibrium_names_the_state_its_unit_and_the_cause():
     """Frames without primary vertical springs: the message names the state, m/s², and the cause."""
-    data = read_description_toml(description_path("cooperrider"))
+    data = read_toml(description_path("cooperrider"))
     for e in data["element"]:
         if e["name"].startswith("primary_vertical"):     # kept, but acting sideways: nothing holds the frames up
             e["direction"] = "y"

@@ -77,10 +77,11 @@ def _y25_parameters(vehicle, settings, params, contact):
     parameter schema its :class:`~railhunt.vehicle.parameters.WagonParameters` with ``--params``,
     ``--set`` and ``--contact`` applied and validated; else None. Light: nothing compiled is
     imported, so a bad input is refused fast."""
-    from railhunt.vehicle.description import description_path, read_description_toml
+    from railhunt.errors import read_toml
+    from railhunt.vehicle.description import description_path
 
     path = description_path(DEFAULT_VEHICLE if vehicle is None else vehicle)
-    head = read_description_toml(path).get("vehicle") or {}
+    head = read_toml(path).get("vehicle") or {}
     if head.get("parameters", "described") != "y25":
         return path, head, None
     from railhunt.vehicle.parameters import apply_settings, load_parameters

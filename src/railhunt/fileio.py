@@ -59,9 +59,7 @@ def write_netcdf_atomic(ds, path) -> Path:
     with atomic_path(path, ".nc.tmp") as tmp:
         try:
             ds.to_netcdf(tmp, engine=netcdf_engine())
-        except ValueError as exc:
-            if "int32" not in str(exc):
-                raise
+        except ValueError:              # netCDF3 cannot hold it (xarray's cast checks): netCDF4
             ds.to_netcdf(tmp, engine="h5netcdf")
     return Path(path)
 

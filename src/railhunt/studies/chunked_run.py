@@ -71,15 +71,6 @@ def scheme(model, method: str) -> str:
     return method
 
 
-def model_digest(model) -> str:
-    """The vehicle as its kernel sees it (every array of the assembly), for checkpoints and sweeps."""
-    a = model.args([0.0], [1.0])
-    p = np.array(a[0], dtype=float)
-    p[K.P_FRICTION_MODE] = 0.0          # switched by the integrators
-    written = (0, 6, 7, 8)              # p, aux, work, ref: written by the kernel (vehicle_ensemble.WRITTEN_ARGS)
-    return RC.array_digest(p, *[a[i] for i in range(len(a)) if i not in written])
-
-
 @dataclass
 class ChunkedRun:
     """The states of a run and how it went (:func:`run_in_chunks`).
@@ -256,7 +247,7 @@ def run_in_chunks(model, speed: float, duration: float, x0, *, method: str = "au
             raise RailhuntInputError(f"the output interval {output_interval:g} s (output rate {1 / output_interval:g} Hz) "
                                      f"is not a whole number of time steps dt = {dt:g} s")
     options = ({"rtol": rtol, "atol": atol} if kind == "dopri5" else {"dt": "auto" if dt is None else float(dt)})
-    signature = RC.run_key({"kind": "railhunt simulate checkpoint", "vehicle": model_digest(model),
+    signature = RC.run_key({"kind": "railhunt simulate checkpoint", "vehicle": model.digest(),
                             "speed": float(speed), "duration": float(duration), "x0": x0, "method": kind,
                             "options": json.dumps(options, sort_keys=True), "output_interval": float(output_interval),
                             "chunk": float(chunk)})

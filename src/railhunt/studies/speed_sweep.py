@@ -8,7 +8,7 @@ finishes, the saved ones reused when the same sweep is run again (after a Ctrl-C
 
 A worker rebuilds the vehicle from its recipe (:func:`model_recipe`: the description file and
 its parameter values, or the Y25's parameter set) once per process, and checks that it is the
-vehicle the sweep was given (:func:`railhunt.studies.chunked_run.model_digest`).
+vehicle the sweep was given (:meth:`railhunt.vehicle.model.VehicleModel.digest`).
 
 The bodies are the vehicle's own (wheelsets, bogie frames, carbodies by their roles in
 :mod:`railhunt.studies.outputs`), the frequency and the bifurcation maxima are those of the
@@ -97,11 +97,10 @@ def run_summary_task(speed, *, recipe: str, digest: str, duration: float = 25.0,
     import xarray as xr
 
     from railhunt.dynamics.bifurcation import local_maxima
-    from railhunt.studies.chunked_run import model_digest
     from railhunt.studies.simulate import simulate_vehicle
 
     model = model_from_recipe(recipe)
-    if model_digest(model) != digest:
+    if model.digest() != digest:
         raise RuntimeError("the sweep's worker built another vehicle than the sweep's from its recipe")
     r = simulate_vehicle(model, float(speed), duration, perturb_y=perturb_y, dt=dt)
     lay = r.layout
@@ -309,14 +308,13 @@ def limit_cycles(model, speeds, *, duration: float = 25.0, perturb_y: float = 0.
     import tempfile
 
     from railhunt.dynamics.sweep import run_sweep
-    from railhunt.studies.chunked_run import model_digest
 
     speeds = positive_values("speeds", speeds, "m/s")
     lim = min(model.derailment_limit(i) for i in range(model.n_wheelsets))
     if not (math.isfinite(perturb_y) and abs(perturb_y) < lim):
         raise RailhuntInputError(f"the perturbation must be smaller than {1e3 * lim:g} mm in size (the contact table's "
                                  f"half range), got {1e3 * perturb_y:g} mm")
-    kw = dict(recipe=model_recipe(model), digest=model_digest(model), duration=float(duration),
+    kw = dict(recipe=model_recipe(model), digest=model.digest(), duration=float(duration),
               perturb_y=float(perturb_y), last=WINDOW, summary_version=SUMMARY_VERSION)
     if dt is not None:
         kw["dt"] = float(dt)

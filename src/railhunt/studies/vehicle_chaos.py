@@ -569,11 +569,10 @@ def motion_dataset(r: MotionResult):
 def motion_task(speed, *, recipe: str, digest: str, **kw):
     """One :func:`motion_at_speed` of the vehicle of ``recipe``
     (:func:`railhunt.studies.speed_sweep.model_recipe`) as :func:`motion_dataset` (a sweep task)."""
-    from railhunt.studies.chunked_run import model_digest
     from railhunt.studies.speed_sweep import model_from_recipe
 
     model = model_from_recipe(recipe)
-    if model_digest(model) != digest:
+    if model.digest() != digest:
         raise RuntimeError("the chaos scan's worker built another vehicle than the scan's from its recipe")
     ds = motion_dataset(motion_at_speed(model, float(speed), **kw))
     ds.attrs["speed_m_s"] = float(speed)
@@ -688,12 +687,11 @@ def chaos_scan(model, speeds, *, scheduler=None, n_workers: int | None = None, o
         status = "ok"
     else:
         from railhunt.dynamics.sweep import run_sweep
-        from railhunt.studies.chunked_run import model_digest
         from railhunt.studies.speed_sweep import model_recipe
 
         with tempfile.TemporaryDirectory(prefix="railhunt-chaos-") as tmp:
             sw = run_sweep(motion_task, speeds, out_dir=out_dir or tmp, scheduler=scheduler, n_workers=n_workers,
-                           progress=progress, dim="speed", recipe=model_recipe(model), digest=model_digest(model),
+                           progress=progress, dim="speed", recipe=model_recipe(model), digest=model.digest(),
                            **kw)
             ds = sw.dataset.load()
         status = "ok" if sw.status == "ok" else sw.status

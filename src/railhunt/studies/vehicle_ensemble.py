@@ -20,10 +20,7 @@ import numpy as np
 from railhunt.solver import run_cache as RC
 from railhunt.solver.ensemble import EnsembleResult, integrate_ensemble
 from railhunt.vehicle import kernel as K
-from railhunt.vehicle.model import VehicleModel
-
-#: Indices in :meth:`VehicleModel.args` of the arrays the kernel writes (p, aux, work, ref).
-WRITTEN_ARGS = (0, 6, 7, 8)
+from railhunt.vehicle.model import WRITTEN_ARGS, VehicleModel
 
 
 def member_args(model: VehicleModel, speed_t, speed_v) -> tuple:
@@ -37,11 +34,7 @@ def member_args(model: VehicleModel, speed_t, speed_v) -> tuple:
 
 def run_key(model: VehicleModel, speed: float, x0, t0: float, dt: float, save_every: int) -> str:
     """The run cache's key of a constant-speed RK4 run of ``model`` (module docstring)."""
-    a = model.args([0.0], [speed])
-    p = np.array(a[0], dtype=float)
-    p[K.P_FRICTION_MODE] = 0.0          # set by the integrators, not a property of the vehicle
-    static = [a[i] for i in range(len(a)) if i not in WRITTEN_ARGS]
-    return RC.run_key({"kind": "vehicle constant-speed rk4", "vehicle": RC.array_digest(p, *static),
+    return RC.run_key({"kind": "vehicle constant-speed rk4", "vehicle": model.digest(),
                        "speed": float(speed), "x0": np.asarray(x0, dtype=float), "t0": float(t0), "dt": float(dt),
                        "save_every": int(save_every), "split_scheme": split_scheme(model),
                        "check": "vehicle_check"})

@@ -38,7 +38,7 @@ def _flat(d: dict, prefix: str = "") -> dict:
 def impact_stiffness_keys(model) -> list[str]:
     """The parameters of the description that set the impact stiffness of a clearance stop the
     vehicle has (in the order the description names them; empty without stops)."""
-    from railhunt.vehicle.description import read_description_toml
+    from railhunt.errors import read_toml
 
     desc = model.description
     kinds = set()
@@ -49,7 +49,7 @@ def impact_stiffness_keys(model) -> list[str]:
             kinds.add(e.kind)
     flat = _flat(desc.parameters)
     keys = []
-    for raw in read_description_toml(desc.source).get("element", []):
+    for raw in read_toml(desc.source).get("element", []):
         expr = raw.get("impact_stiffness")
         if raw.get("kind") in kinds and isinstance(expr, str) and expr.strip() in flat and expr.strip() not in keys:
             keys.append(expr.strip())

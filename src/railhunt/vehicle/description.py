@@ -258,10 +258,6 @@ def description_path(name_or_file) -> Path:
     return path
 
 
-def read_description_toml(path: Path) -> dict:
-    return read_toml(path)
-
-
 def load_description(vehicle="y25_empty", parameters: dict | None = None) -> VehicleDescription:
     """Read and validate a vehicle description.
 
@@ -274,7 +270,7 @@ def load_description(vehicle="y25_empty", parameters: dict | None = None) -> Veh
         a validated :class:`~railhunt.vehicle.parameters.WagonParameters`).
     """
     path = description_path(vehicle)
-    data = read_description_toml(path)
+    data = read_toml(path)
     return build_description(data, str(path), base=path.parent, parameters=parameters)
 
 

@@ -15,6 +15,9 @@ from railhunt.vehicle import wheel_contact as W
 from railhunt.vehicle.assembly import assemble
 from railhunt.vehicle.description import VehicleDescription, load_description
 
+#: Indices in :meth:`VehicleModel.args` of the arrays the kernel writes (p, aux, work, ref).
+WRITTEN_ARGS = (0, 6, 7, 8)
+
 
 class VehicleModel:
     """A vehicle assembled from its description, ready for the compiled kernel.
@@ -49,7 +52,7 @@ class VehicleModel:
         self.work = np.zeros(K.work_size(a.iw.shape[0], a.bb.shape[0], a.blk.shape[0]))
         self.ref = np.zeros((5, max(int(a.g[K.G_NK]), a.ji.shape[0], 1)))
         self.track = track_tables.straight_table()   # the kernel's track table (railhunt.track.table)
-        self._equilibria = {}          # static_equilibrium's solutions by _equilibrium_key
+        self._equilibria = {}          # static_equilibrium's solutions by (digest, speed, tol, start)
 
     def set_flexible_track(self, flexible_track):
         """Put the vehicle on a flexible track (rail masses on springs and dampers under every wheel,
@@ -261,7 +264,7 @@ class VehicleModel:
         """
         # a run asks for it more than once (its start, the step's sizing, the static wheel loads):
         # solved once per model state, speed and start (0.15 s each on the Y25)
-        key = self._equilibrium_key(speed, tol, start)
+        key = (self.digest(), float(speed), float(tol), None if start is None else np.asarray(start, float).tobytes())
         x = self._equilibria.get(key)
         if x is None:
             x = self._solve_static_equilibrium(speed, tol, start)
@@ -270,18 +273,17 @@ class VehicleModel:
             self._equilibria[key] = x.copy()
         return x.copy()
 
-    def _equilibrium_key(self, speed, tol, start) -> str:
-        """A digest of everything the right-hand side reads (parameters, assembly, track) and the
-        arguments: a model changed in place since gets a new key."""
-        import hashlib
+    def digest(self) -> str:
+        """The vehicle as its kernel sees it: a hash of every array of :meth:`args` (assembly, global
+        reals, track table) except those the kernel writes (:data:`WRITTEN_ARGS`), the global reals
+        taken without the friction mode the integrators switch. The same for a model rebuilt from the
+        same description; changed by any change in place."""
+        from railhunt.solver.run_cache import array_digest
 
-        h = hashlib.sha256(repr((float(speed), float(tol))).encode())
-        for k, arr in enumerate(self.args([0.0], [float(speed)])):
-            if k not in (6, 7, 8):          # aux, work and ref are outputs and scratch
-                h.update(np.ascontiguousarray(arr).tobytes())
-        if start is not None:
-            h.update(np.ascontiguousarray(start, dtype=float).tobytes())
-        return h.hexdigest()
+        a = self.args([0.0], [1.0])
+        p = np.array(a[0], dtype=float)
+        p[K.P_FRICTION_MODE] = 0.0
+        return array_digest(p, *[a[i] for i in range(len(a)) if i not in WRITTEN_ARGS])
 
     def _solve_static_equilibrium(self, speed, tol, start):
         from scipy.optimize import least_squares
