@@ -177,6 +177,10 @@ def test_contact_section_report_renders(tmp_path, y25):
     numbers = json.loads((tmp_path / "numbers.json").read_text())
     assert numbers["section_wall_s"]["Contact geometry"] == pytest.approx(res.sections[0].wall_s)
     assert numbers["wall_s"] >= numbers["section_wall_s"]["Contact geometry"]
+    # the sections finish in any order on two threads: the file's keys are sorted, so that two
+    # reports of the same vehicle differ only where their numbers do
+    text = (tmp_path / "numbers.json").read_text()
+    assert list(numbers) == sorted(numbers) and text == json.dumps(numbers, indent=2, sort_keys=True)
     assert md.rstrip().splitlines()[-1].startswith("| whole report |")
 
 

@@ -618,7 +618,7 @@ def write_report(res: ReportResult, model, params_file=None) -> None:
         from railhunt.studies.bands import with_bands
 
         numbers = with_bands(numbers, res.bands)
-    write_text_atomic(out / "numbers.json", json.dumps(jsonable(numbers), indent=2))
+    write_text_atomic(out / "numbers.json", json.dumps(jsonable(numbers), indent=2, sort_keys=True))
 
 
 def build_report(model, out_dir, *, quick: bool = False, sections=None, dt: float | None = None, bands=None,
