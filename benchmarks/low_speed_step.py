@@ -13,26 +13,9 @@ after one short run to compile).
 import argparse
 import time
 
-import numpy as np
-
-from railhunt.dynamics.linear import jacobian
+from railhunt.studies import step as S
 from railhunt.studies import vehicle_hunting as H
-from railhunt.vehicle import kernel as K
 from railhunt.vehicle.model import VehicleModel
-
-
-def stiffest(model, speed):
-    """(|λ|max [1/s], the state of the largest component of its eigenvector)."""
-    names = [n for n, _, _ in model.state_table()]
-    x = model.static_equilibrium(speed=speed)
-    saved = model.p[K.G_FRICTION_ON], model.p[K.P_FRICTION_MODE]
-    model.p[K.G_FRICTION_ON], model.p[K.P_FRICTION_MODE] = 0.0, K.FRICTION_RATE
-    try:
-        lam, vec = np.linalg.eig(jacobian(K.vehicle_rhs, x, model.args([0.0], [speed])))
-    finally:
-        model.p[K.G_FRICTION_ON], model.p[K.P_FRICTION_MODE] = saved
-    k = int(np.argmax(np.abs(lam)))
-    return float(abs(lam[k])), names[int(np.argmax(np.abs(vec[:, k])))]
 
 
 def main():
@@ -49,7 +32,8 @@ def main():
     print(f"{'V [m/s]':>8} {'|λ| [1/s]':>10} {'|λ|V [m/s²]':>12} {'stiffest state':>22} {'sized dt [s]':>12}"
           + ("" if a.no_runs else f" {'run dt [s]':>10} {'CPU [s]':>8} {'real-time':>9}"))
     for v in speeds:
-        rho, where = stiffest(model, v)
+        lam, _, where = S.stiffest_mode(model, model.static_equilibrium(speed=v), v)
+        rho = abs(lam)
         line = f"{v:8g} {rho:10.0f} {rho * v:12.0f} {where:>22} {H.auto_step(model, v):12.3g}"
         if not a.no_runs:
             c0 = time.process_time()

@@ -191,23 +191,14 @@ def test_the_low_speed_step_is_set_by_the_wheelsets_spin(vehicle):
     |λ| V is constant and the automatic step shrinks with the speed (docs/speed.md, "Low speeds").
     On the Y25, whose wheelsets also move along the track, the mode couples x: the damping acts on
     ẋ − r0 β̇ (rank one), so the eigenvector's ẋ/β̇ is (1/m)/(r0/I_y) = I_y / (m r0)."""
-    from railhunt.dynamics.linear import jacobian
-    from railhunt.vehicle import kernel as K
-
     model = VehicleModel(vehicle)
     names = [n for n, _, _ in model.state_table()]
     rho = {v: S.spectral_radius(model, model.static_equilibrium(speed=v), v) for v in (2.0, 4.0)}
     assert rho[2.0] * 2.0 == pytest.approx(rho[4.0] * 4.0, rel=1e-3)
-    x = model.static_equilibrium(speed=2.0)
-    saved = model.p[K.G_FRICTION_ON], model.p[K.P_FRICTION_MODE]
-    model.p[K.G_FRICTION_ON], model.p[K.P_FRICTION_MODE] = 0.0, K.FRICTION_RATE
-    lam, vec = np.linalg.eig(jacobian(K.vehicle_rhs, x, model.args([0.0], [2.0])))
-    model.p[K.G_FRICTION_ON], model.p[K.P_FRICTION_MODE] = saved
-    k = int(np.argmax(np.abs(lam)))
-    assert abs(lam[k].imag) < 1e-6 * abs(lam[k]) and lam[k].real == pytest.approx(-rho[2.0], rel=1e-9)
-    v = np.abs(vec[:, k])
-    top = names[int(np.argmax(v))]
+    lam, vec, top = S.stiffest_mode(model, model.static_equilibrium(speed=2.0), 2.0)
+    assert abs(lam.imag) < 1e-6 * abs(lam) and lam.real == pytest.approx(-rho[2.0], rel=1e-9)
     assert top.endswith(("_pitch_rate", "_spin_rate")), top
+    v = np.abs(vec)
     ws = next(w for w in model.description.wheelsets if top.startswith(w.name + "_"))
     if f"{ws.name}_x_rate" in names:
         ratio = v[names.index(f"{ws.name}_x_rate")] / v[names.index(top)]

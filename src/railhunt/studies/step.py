@@ -123,13 +123,8 @@ class StepChoice:
 
 
 # --- sizing -------------------------------------------------------------------------------------------
-def spectral_radius(model, x, speed: float, *, friction: bool = False) -> float:
-    """Largest |λ| of the Jacobian of the assembled right-hand side at state ``x`` [1/s].
-
-    ``friction=False`` switches dry friction off for the linearisation: the split scheme solves
-    it implicitly, and a sliding element's regularised law would put a stiffness into the
-    Jacobian that the scheme never integrates explicitly.
-    """
+def _jacobian(model, x, speed: float, friction: bool) -> np.ndarray:
+    """Jacobian of the assembled right-hand side at ``x``, dry friction as the step's sizing takes it."""
     from railhunt.dynamics.linear import jacobian
 
     saved = model.p[K.G_FRICTION_ON], model.p[K.P_FRICTION_MODE]
@@ -137,10 +132,29 @@ def spectral_radius(model, x, speed: float, *, friction: bool = False) -> float:
         model.p[K.G_FRICTION_ON] = 0.0
     model.p[K.P_FRICTION_MODE] = K.FRICTION_RATE
     try:
-        lam = np.linalg.eigvals(jacobian(K.vehicle_rhs, np.asarray(x, dtype=float), model.args([0.0], [speed])))
+        return jacobian(K.vehicle_rhs, np.asarray(x, dtype=float), model.args([0.0], [speed]))
     finally:
         model.p[K.G_FRICTION_ON], model.p[K.P_FRICTION_MODE] = saved
+
+
+def spectral_radius(model, x, speed: float, *, friction: bool = False) -> float:
+    """Largest |λ| of the Jacobian of the assembled right-hand side at state ``x`` [1/s].
+
+    ``friction=False`` switches dry friction off for the linearisation: the split scheme solves
+    it implicitly, and a sliding element's regularised law would put a stiffness into the
+    Jacobian that the scheme never integrates explicitly.
+    """
+    lam = np.linalg.eigvals(_jacobian(model, x, speed, friction))
     return float(np.max(np.abs(lam))) if lam.size else 0.0
+
+
+def stiffest_mode(model, x, speed: float, *, friction: bool = False) -> tuple[complex, np.ndarray, str]:
+    """The mode of largest |λ| at ``x`` (as :func:`spectral_radius`): its eigenvalue [1/s], its
+    eigenvector (state order) and the name of the state that moves most in it."""
+    lam, vec = np.linalg.eig(_jacobian(model, x, speed, friction))
+    k = int(np.argmax(np.abs(lam)))
+    names = [n for n, _, _ in model.state_table()]
+    return complex(lam[k]), vec[:, k], names[int(np.argmax(np.abs(vec[:, k])))]
 
 
 def contact_angles(model, i: int, side: int) -> tuple[np.ndarray, np.ndarray]:
