@@ -136,6 +136,10 @@ def test_a_vehicle_that_fails_only_in_the_curve_says_so():
     # a run that stopped is no pass
     stopped = _synthetic([10e3, np.nan], [15e3, 15e3], status=("ok", "derailed"))
     assert list(stopped.speed_passes()) == [True, False]
+    # a run that reached the end with its step's accuracy not shown ("warning") is judged by its values
+    shown = _synthetic([10e3, 20e3], [15e3, 15e3], status=("warning", "warning"))
+    assert list(shown.speed_passes()) == [True, False]
+    assert shown.failures() == ["sum_y_rms (bogie1) at 30 m/s: 20 > 15 kN"]
     # a curve run that did not run is no failure of the criteria
     unrun = _synthetic([10e3, np.nan], [15e3, 15e3], status=("ok", "failed"))
     assert compare_with_straight(unrun, _synthetic([10e3, 12e3], [15e3, 15e3])) == []
@@ -219,17 +223,15 @@ def test_contact_sees_each_rail_on_the_models_own_rhs():
 def test_a_run_that_failed_is_noted_below_the_table_not_in_a_cell(capsys):
     """A run's error goes on its own line below the table: in a cell it widened the first column
     to its length (a 300-character message pushed every value off the screen)."""
-    from types import SimpleNamespace
-
-    import numpy as np
-
     from railhunt.cli_assess import _print
+    from railhunt.studies.assessment import AssessmentResult
 
     crit = ["sum_y_rms", "bogie_acc_rms"]
-    res = SimpleNamespace(message="ok", criteria=crit, speeds=np.array([20.0, 30.0]), bogies=["bogie1"],
-                          values=np.array([[[5e3, 1.0]], [[np.nan, np.nan]]]),
-                          limits=np.array([[[13.5e3, 5.5]], [[13.5e3, 5.5]]]), f0=np.array([[2.5], [np.nan]]),
-                          run_status=["ok", "failed"], run_messages=["ok", "derailed: " + "x" * 300])
+    res = AssessmentResult(vehicle="test", track_label="t", message="ok", criteria=crit, speeds=np.array([20.0, 30.0]),
+                           bogies=["bogie1"], values=np.array([[[5e3, 1.0]], [[np.nan, np.nan]]]),
+                           limits=np.array([[[13.5e3, 5.5]], [[13.5e3, 5.5]]]), f0=np.array([[2.5], [np.nan]]),
+                           run_status=["ok", "failed"], run_messages=["ok", "derailed: " + "x" * 300],
+                           notes=np.full((2, 1, 2), ""))
     _print(res)
     lines = capsys.readouterr().out.splitlines()
     table = [ln for ln in lines if "bogie1" in ln or "speed [m/s]" in ln]

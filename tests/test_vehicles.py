@@ -94,6 +94,9 @@ def _wickens_data():
     (lambda d: d.pop("wheelset"), "needs at least one [[wheelset]]"),
     (lambda d: d["parameters"].update(unused={"value": 1.0, "unit": "m", "source": "x"}), "'unused' is not used"),
     (lambda d: d["parameters"].update(k_lateral={"value": 1.0, "unit": "N/m"}), "needs its source"),
+    (lambda d: d["vehicle"].update(assessment_speeds=20.0), "assessment_speeds must be a list of speeds [m/s]"),
+    (lambda d: d["vehicle"].update(assessment_speeds=[20.0, -5.0]), "assessment_speeds must be positive"),
+    (lambda d: d["vehicle"].update(report_speeds=[20.0, "fast"]), "report_speeds[1]"),
 ])
 def test_description_errors_are_one_line(edit, message):
     data = _wickens_data()

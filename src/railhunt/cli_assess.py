@@ -157,30 +157,14 @@ def assess_command(
 
 
 def _print(res, indent: str = "  ") -> None:
-    from railhunt.studies.assessment import CRITERIA
     from railhunt.text import plain
 
     typer.echo(f"railhunt assess: {plain(res.message)}" if indent == "  " else f"{indent}{plain(res.message)}")
-    head = ["speed [m/s]", "[km/h]", "bogie"] + [f"{c} [{CRITERIA[c]['unit']}]" for c in res.criteria] + ["f0 [Hz]"]
-    rows, notes = [], []
-    for i, sp in enumerate(res.speeds):
-        for j, b in enumerate(res.bogies):
-            cells = [f"{sp:.4g}", f"{3.6 * sp:.0f}", b]
-            for k, c in enumerate(res.criteria):
-                val, lim = res.values[i, j, k], res.limits[i, j, k]
-                if not np.isfinite(val):
-                    cells.append("-")
-                    continue
-                s = CRITERIA[c]["scale"]
-                cells.append(f"{s * val:.3g}/{s * lim:.3g} {'ok' if val <= lim else 'FAIL'}")
-            cells.append(f"{res.f0[i, j]:.2f}")
-            rows.append(cells)
-        if res.run_status[i] != "ok":    # below the table: a message in a cell would widen its column
-            notes.append(f"{indent}{sp:.4g} m/s ({3.6 * sp:.0f} km/h): {plain(res.run_messages[i])}")
+    head, rows, notes = res.rows()
     widths = [max(len(r[n]) for r in [head] + rows) for n in range(len(head))]
     for r in [head] + rows:
         typer.echo(indent + "  ".join(c.rjust(w) for c, w in zip(r, widths)))
     for n in notes:
-        typer.echo(n)
+        typer.echo(indent + n)
     typer.echo(f"{indent}value/limit per bogie; stability rms over 100 m in 10 m steps, band-pass f0 +- 2 Hz; "
                "safety 2 m means, low-pass 20 Hz (EN 14363 / UIC 518, railhunt.standards.en14363)")

@@ -29,7 +29,7 @@ from railhunt.fileio import netcdf_engine, write_netcdf_atomic
 
 from railhunt.errors import RailhuntInputError
 
-__all__ = ["SweepResult", "run_sweep", "run_key", "run_path", "netcdf_engine", "local_cluster",
+__all__ = ["SweepResult", "run_sweep", "run_key", "run_path", "task_fingerprint", "netcdf_engine", "local_cluster",
            "connect_scheduler"]
 
 #: Seconds to wait for a Dask scheduler given by its address before giving up.
@@ -60,7 +60,7 @@ def run_path(out_dir, value) -> Path:
     return Path(out_dir) / f"run_{run_key(value)}.nc"
 
 
-def _fingerprint(task: Callable, task_kwargs: dict) -> str:
+def task_fingerprint(task: Callable, task_kwargs: dict) -> str:
     """A short hash of the task's name and keyword arguments (repr-based).
 
     Files written with a different fingerprint are recomputed, so changing e.g. the run duration does
@@ -215,7 +215,7 @@ def run_sweep(task: Callable[..., xr.Dataset], values: Sequence, *, out_dir, sch
     for v in values:
         if np.ndim(v) != 0:
             raise RailhuntInputError(f"sweep value {v!r} is not a scalar")
-    fp = fingerprint if fingerprint is not None else _fingerprint(task, task_kwargs)
+    fp = fingerprint if fingerprint is not None else task_fingerprint(task, task_kwargs)
     out = Path(out_dir) if out_dir is not None else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)

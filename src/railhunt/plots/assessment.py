@@ -56,6 +56,4 @@ def plot_criterion(result, name: str):
 def plot_assessment(result) -> dict:
     """One figure per assessed quantity that has a value (a vehicle without bogie frames has no
     frame acceleration): name → figure."""
-    k = {name: j for j, name in enumerate(result.criteria)}
-    return {name: plot_criterion(result, name) for name in result.criteria
-            if np.any(np.isfinite(result.values[:, :, k[name]]))}
+    return {name: plot_criterion(result, name) for name in result.quantities()}

@@ -34,6 +34,11 @@ CYCLE_DURATION = 10.0
 #: Speeds of the sweep (quick, full) up to SWEEP_TOP × the linear critical speed.
 SWEEP_POINTS = (28, 56)
 SWEEP_TOP = 1.4
+#: The assessment's speeds (quick, full) as fractions of the linear critical speed, where the
+#: description gives no ``assessment_speeds``; its track: ERRI B176 low level, seed 0, 1 km.
+ASSESS_FRACTIONS = ((0.4, 0.6, 0.8, 1.0), (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0))
+ASSESS_PSD = "erri-low"
+ASSESS_LENGTH = 1000.0
 #: Sections whose results the others read (the linear and nonlinear critical speeds, the sweep):
 #: they run first, one after the other; the rest run side by side (:func:`build_report`).
 FIRST = ("contact", "critical", "sweep", "frequency")
@@ -113,7 +118,7 @@ class Builder:
             return lambda: twin.step(key, getattr(twin, key))
 
         # the longest first, so that the short ones fill the other thread
-        longest = ("chaos", "kclear", "continuation", "bifurcation", "sensitivity", "run")
+        longest = ("chaos", "kclear", "continuation", "bifurcation", "sensitivity", "assessment", "run")
         keys = sorted(keys, key=lambda k: longest.index(k) if k in longest else len(longest))
         run_threads([piece(k) for k in keys], n, cancel=cancel)
 
@@ -175,6 +180,15 @@ class Builder:
                     speeds = [round(float(v), 1)] if np.isfinite(v) else [20.0]
                 self.store["run_speeds"] = speeds
             return self.store["run_speeds"]
+
+    def assessment_speeds(self) -> list[float]:
+        """The description's ``assessment_speeds`` (``--quick``: every other one, the last kept),
+        else :data:`ASSESS_FRACTIONS` of the linear critical speed; none without either [m/s]."""
+        given = list(self.desc.assessment_speeds)
+        if given:
+            return given if not self.quick else given[::2] + ([given[-1]] if (len(given) - 1) % 2 else [])
+        lin = self.linear_speed()
+        return [round(f * lin, 1) for f in ASSESS_FRACTIONS[0 if self.quick else 1]] if np.isfinite(lin) else []
 
     # -- sections ----------------------------------------------------------------------------------
     def contact(self, s: Section):
@@ -461,6 +475,45 @@ class Builder:
         s.text.append(plain(res.message) + ".")
         self.fig(s, res.plot, "sensitivity.png", "Sensitivity of the critical speeds to the assumed parameters")
 
+    def assessment(self, s: Section):
+        from railhunt.fileio import write_netcdf_atomic
+        from railhunt.studies.assessment import CRITERIA, LEAD_IN, TAPER, TrackSpec, assess
+
+        speeds = self.assessment_speeds()
+        if not speeds:
+            s.text.append("Not computed: the description gives no `assessment_speeds` and the vehicle has no linear "
+                          "critical speed below 250 m/s to place them.")
+            return
+        spec = TrackSpec(psd=ASSESS_PSD, seed=0, length=ASSESS_LENGTH)
+        sched = self.scheduler() if callable(self.scheduler) else self.scheduler
+        res = assess(self.model, speeds, spec, dt=self.dt, scheduler=sched or "serial",
+                     progress=lambda done, total: self.progress(f"assessment: {done} of {total} speeds"))
+        self.store["assessment"] = res
+        write_netcdf_atomic(res.to_xarray(), self.data / "assessment.nc")
+        irr = spec.irregularities()
+        irr.write_csv(self.data / "assessment_track.csv")
+        passes = res.speed_passes()
+        self.numbers["assessment"] = {
+            "track": res.track_label, "status": res.status, "speeds_m_s": [float(v) for v in res.speeds],
+            "passes_m_s": [float(v) for v in res.speeds[passes]], "fails_m_s": [float(v) for v in res.speeds[~passes]],
+            "first_failure": (res.failures() or [None])[0]}
+        where = ("the description's `assessment_speeds`" if self.desc.assessment_speeds else
+                 f"{', '.join(f'{f:g}' for f in ASSESS_FRACTIONS[0 if self.quick else 1])} × the linear critical speed")
+        s.text.append(f"EN 14363 / UIC 518 running stability and safety per bogie (limits and clauses as quoted in "
+                      f"`railhunt.standards.en14363`) at {len(speeds)} speeds ({where}), each run from the static "
+                      f"equilibrium over {LEAD_IN:g} m of perfect track and then the irregular section ({res.track_label}, "
+                      f"faded in and out over {TAPER:g} m); `railhunt assess` at each speed. Stability: ΣY rms and the "
+                      "bogie-frame lateral acceleration rms over 100 m in 10 m steps, band-passed f0 ± 2 Hz; safety: "
+                      "(Y/Q) and |ΣY| as 2 m sliding means, ΔQ/Q0. " + plain(res.message) + ".")
+        head, rows, _ = res.rows()          # the notes of runs not "ok" are in the message above
+        s.tables.append((head, rows))
+        s.text.append("Values per speed and bogie in `data/assessment.nc`, the track in `data/assessment_track.csv` "
+                      "(the file `railhunt assess --track` reads).")
+        for name in res.quantities():
+            self.fig(s, lambda name=name: res.plot(name), f"assessment_{name}.png",
+                     f"{CRITERIA[name]['label']} of each bogie against speed, with its limit; failures marked")
+        self.fig(s, irr.plot, "assessment_track.png", f"The irregular track: {res.track_label}")
+
     def run(self, s: Section):
         from railhunt.fileio import write_netcdf_atomic
         from railhunt.studies import vehicle_hunting as H
@@ -618,7 +671,10 @@ def write_report(res: ReportResult, model, params_file=None) -> None:
         from railhunt.studies.bands import with_bands
 
         numbers = with_bands(numbers, res.bands)
-    write_text_atomic(out / "numbers.json", json.dumps(jsonable(numbers), indent=2, sort_keys=True))
+    # the sections finish in any order on two threads: their numbers are written in the order of their
+    # names, so that two reports of a vehicle differ only where their numbers do (the tables inside
+    # keep their own order: section_wall_s is the page's)
+    write_text_atomic(out / "numbers.json", json.dumps(jsonable({k: numbers[k] for k in sorted(numbers)}), indent=2))
 
 
 def build_report(model, out_dir, *, quick: bool = False, sections=None, dt: float | None = None, bands=None,

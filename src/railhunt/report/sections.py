@@ -11,7 +11,8 @@ SECTIONS = {"contact": "Contact geometry", "critical": "Critical speeds", "sweep
             "frequency": "Frequency versus speed", "bifurcation": "Bifurcation diagram",
             "continuation": "Branch of cycles (continuation)",
             "chaos": "Chaos and divergence", "kclear": "Impact stiffness",
-            "sensitivity": "Sensitivity to the assumptions", "run": "A run at the report speeds"}
+            "sensitivity": "Sensitivity to the assumptions",
+            "assessment": "Running stability and safety on track (EN 14363)", "run": "A run at the report speeds"}
 #: Sections that need another section's result.
 REQUIRES = {"frequency": ("sweep",), "continuation": ("critical",)}
 #: Former names of sections, still accepted by ``--sections``.

@@ -50,6 +50,10 @@ CRITERIA = {
 LEAD_IN = 50.0
 #: Output interval of the runs [s] (200 Hz: above twice the 20 Hz low-pass of the safety quantities).
 OUTPUT_INTERVAL = 5e-3
+#: Statuses of a run that reached the end of the section, so that its values are assessed: "warning"
+#: is a run whose automatic step's accuracy is not shown (its message says so, and so does the
+#: assessment's), not a run that stopped.
+RAN = ("ok", "warning")
 
 
 @dataclass(frozen=True)
@@ -338,23 +342,51 @@ class AssessmentResult:
 
     def speed_passes(self) -> np.ndarray:
         """(n,) bool: every assessed quantity of every bogie within its limit, and the run ran."""
-        ok = np.array([s == "ok" for s in self.run_status])
+        ok = np.array([s in RAN for s in self.run_status])
         return ok & np.all(self.passed | ~self.assessed(), axis=(1, 2)) & np.any(self.assessed(), axis=(1, 2))
 
     def failures(self) -> list[str]:
         """'criterion (bogie) at V m/s: value > limit' for every failed check."""
         out = []
         for i, v in enumerate(self.speeds):
-            if self.run_status[i] != "ok":
+            if self.run_status[i] not in RAN:
                 out.append(f"run at {v:g} m/s: {self.run_messages[i]}")
                 continue
             for j, b in enumerate(self.bogies):
                 for k, c in enumerate(self.criteria):
                     if self.assessed()[i, j, k] and not self.passed[i, j, k]:
                         s = CRITERIA[c]["scale"]
+                        unit = "" if CRITERIA[c]["unit"] == "-" else f" {CRITERIA[c]['unit']}"
                         out.append(f"{c} ({b}) at {v:g} m/s: {s * self.values[i, j, k]:.4g} > "
-                                   f"{s * self.limits[i, j, k]:.4g} {CRITERIA[c]['unit']}")
+                                   f"{s * self.limits[i, j, k]:.4g}{unit}")
         return out
+
+    def quantities(self) -> list[str]:
+        """The criteria with a value at some speed and bogie (a vehicle without bogie frames has no
+        frame acceleration): those :meth:`plot` draws."""
+        return [c for k, c in enumerate(self.criteria) if np.any(np.isfinite(self.values[:, :, k]))]
+
+    def rows(self) -> tuple[list[str], list[list[str]], list[str]]:
+        """The pass/fail table: header, a row per speed and bogie (each quantity as value/limit and
+        ok or FAIL, in the units of :data:`CRITERIA`; "-" where not assessed), and a note per speed
+        whose run did not end "ok" (its message: kept out of the cells, it would widen a column)."""
+        from railhunt.text import plain
+
+        head = ["speed [m/s]", "[km/h]", "bogie"] + [f"{c} [{CRITERIA[c]['unit']}]" for c in self.criteria] + ["f0 [Hz]"]
+        rows, notes = [], []
+        for i, sp in enumerate(self.speeds):
+            for j, b in enumerate(self.bogies):
+                cells = [f"{sp:.4g}", f"{3.6 * sp:.0f}", b]
+                for k, c in enumerate(self.criteria):
+                    val, lim = self.values[i, j, k], self.limits[i, j, k]
+                    scale = CRITERIA[c]["scale"]
+                    cells.append("-" if not np.isfinite(val) else
+                                 f"{scale * val:.3g}/{scale * lim:.3g} {'ok' if val <= lim else 'FAIL'}")
+                cells.append(f"{self.f0[i, j]:.2f}")
+                rows.append(cells)
+            if self.run_status[i] != "ok":
+                notes.append(f"{sp:.4g} m/s ({3.6 * sp:.0f} km/h): {plain(self.run_messages[i])}")
+        return head, rows, notes
 
     def to_xarray(self):
         import xarray as xr
@@ -456,7 +488,7 @@ def _collect(vehicle_name, spec, speeds, sweep, check_step: bool = False) -> Ass
                            bogies=bogies, criteria=names, values=values, limits=limits, f0=f0, run_status=status,
                            run_messages=messages, notes=notes, wall_s=wall, realtime_factor=rtf,
                            sweep_message=sweep.message, step_difference=sdiff)
-    ran = [s == "ok" for s in status]
+    ran = [s in RAN for s in status]
     frames_missing = "bogie_acc_rms" in names and bogies and np.all(np.isnan(values[:, :, names.index("bogie_acc_rms")]))
     if not any(ran):
         res.status, res.message = "failed", f"failed: no speed ran ({messages[0] if messages else ''})"
@@ -473,7 +505,7 @@ def _collect(vehicle_name, spec, speeds, sweep, check_step: bool = False) -> Ass
     step_note = _step_note(res, check_step)
     if step_note:
         res.message += f"; {step_note}"
-    if not all(ran) or step_note or unassessed:
+    if any(st != "ok" for st in status) or step_note or unassessed:
         res.status = "warning"
         more = [f"{v:g} m/s: {m}" for v, m, s in zip(speeds, messages, status) if s != "ok"]
         more += [f"not assessed: {', '.join(unassessed)}"] if unassessed else []
@@ -491,14 +523,15 @@ def assess(vehicle="y25_empty", speeds=(20.0,), spec: TrackSpec = TrackSpec(), *
 
     Parameters
     ----------
-    vehicle : str or Path
-        Built-in vehicle name or description file.
+    vehicle : str, Path, VehicleDescription or VehicleModel
+        Built-in vehicle name or description file; or a vehicle already described or assembled
+        (each run then builds its model from that description).
     speeds : sequence of float
         [m/s].
     spec : TrackSpec
         The irregular track and its curve.
     parameters : dict, optional
-        Parameter values over the description's (SI).
+        Parameter values over the description's (SI); a vehicle name or file only.
     dt : float, optional
         RK4 step [s] (default the automatic one, checked by step doubling on the perfect track's lead-in).
     f0 : float, optional
@@ -513,21 +546,33 @@ def assess(vehicle="y25_empty", speeds=(20.0,), spec: TrackSpec = TrackSpec(), *
         agrees within :data:`STEP_TOLERANCE` (unchecked, the status is "warning" and the message
         says so).
     """
-    from railhunt.dynamics.sweep import run_sweep
-    from railhunt.vehicle.description import load_description
+    from railhunt.dynamics.sweep import run_sweep, task_fingerprint
+    from railhunt.vehicle.description import VehicleDescription, load_description
+    from railhunt.vehicle.model import VehicleModel
 
     speeds = [float(v) for v in speeds]
     if not speeds or any(not (math.isfinite(v) and v > 0) for v in speeds):
         raise RailhuntInputError("speeds must be finite and > 0 [m/s]")
-    desc = load_description(vehicle, parameters=parameters or None)       # a bad file fails here, once
+    digest = None
+    if isinstance(vehicle, (VehicleModel, VehicleDescription)):
+        # an assembled vehicle (the report's, with its --set, --contact and flexible track): every
+        # run builds a model of its own from the description (a run sets the model's track), and
+        # the resumable files are told apart by what the right-hand side reads, not by a repr
+        if parameters:
+            raise RailhuntInputError("assess: parameters apply to a vehicle name or file, not to a model")
+        model = vehicle if isinstance(vehicle, VehicleModel) else VehicleModel(vehicle)
+        desc, vehicle, digest = model.description, model.description, model.digest()
+    else:
+        desc = load_description(vehicle, parameters=parameters or None)   # a bad file fails here, once
+        vehicle = str(vehicle)
     spec.irregularities()                                                 # and a bad track
-    vehicle = str(vehicle)
 
     def one(s, where):
+        kwargs = dict(vehicle=vehicle, parameters=parameters, spec=s, dt=dt, f0=f0, check_step=check_step)
+        fp = None if digest is None else task_fingerprint(assess_speed_task, dict(kwargs, vehicle=f"model {digest}"))
         with tempfile.TemporaryDirectory() as tmp:
             sw = run_sweep(assess_speed_task, speeds, out_dir=where or tmp, scheduler=scheduler,
-                           n_workers=n_workers, progress=progress, dim="speed", vehicle=vehicle,
-                           parameters=parameters, spec=s, dt=dt, f0=f0, check_step=check_step)
+                           n_workers=n_workers, progress=progress, dim="speed", fingerprint=fp, **kwargs)
         return _collect(desc.name, s, speeds, sw, check_step)
 
     curved = math.isfinite(spec.curve_radius)
@@ -544,7 +589,7 @@ def compare_with_straight(curved: AssessmentResult, straight: AssessmentResult) 
     """Attach the straight-track assessment to the curve's, and say in the curve's message at which
     speeds [m/s] the vehicle passes on straight track but fails in the curve (returned)."""
     curved.comparison = straight
-    ran = [st == "ok" for st in curved.run_status]
+    ran = [st in RAN for st in curved.run_status]
     only_curve = [float(v) for v, a, b, r in zip(curved.speeds, curved.speed_passes(), straight.speed_passes(), ran)
                   if b and r and not a]
     if only_curve:

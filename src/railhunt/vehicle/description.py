@@ -63,7 +63,7 @@ _CONTACT_KEYS = {
                 "nominal_load", "source"},
 }
 _VEHICLE_KEYS = {"name", "description", "source", "parameters", "gravity", "link_moments", "normal_iterations",
-                 "report_speeds", "category", "curve_geometry", "reference"}
+                 "report_speeds", "assessment_speeds", "category", "curve_geometry", "reference"}
 #: Values of ``[vehicle] reference``: the published model the description reproduces, whose numbers
 #: the report sets beside its own ("seed": the seed paper's Y25 wagon, railhunt.report.seed.SEED).
 REFERENCES = ("seed",)
@@ -140,6 +140,7 @@ class VehicleDescription:
     sources: dict = field(default_factory=dict)      # dotted parameter → source
     base: Path = None                                 # folder for relative file names
     report_speeds: tuple = ()                         # speeds of the report's limit-cycle table [m/s]
+    assessment_speeds: tuple = ()                     # speeds of the report's EN 14363 assessment [m/s]
     category: str = "freight"                         # Prud'homme's vehicle category (CATEGORIES)
     flexible_track: object = None                     # railhunt.track.flexible.FlexibleTrack; None: rigid track
     reference: str = ""                               # the published model it reproduces (REFERENCES)
@@ -340,6 +341,18 @@ def _expand_each(items, where):
     return out
 
 
+def _speed_list(veh: dict, key: str, source, ev) -> tuple:
+    """``[vehicle] key``: a list of positive speeds [m/s] (empty when absent), each through the
+    description's evaluator ``ev`` (a number or an expression of its parameters)."""
+    speeds = veh.get(key, [])
+    if not isinstance(speeds, list):
+        raise RailhuntInputError(f"{source}: [vehicle] {key} must be a list of speeds [m/s]")
+    out = tuple(ev.finite(v, f"{key}[{k}]") for k, v in enumerate(speeds))
+    if any(v <= 0 for v in out):
+        raise RailhuntInputError(f"{source}: [vehicle] {key} must be positive")
+    return out
+
+
 def build_description(data: dict, source: str, base: Path | None = None,
                       parameters: dict | None = None) -> VehicleDescription:
     """Validate the parsed TOML of a description (see :func:`load_description`)."""
@@ -369,12 +382,8 @@ def build_description(data: dict, source: str, base: Path | None = None,
         gravity=ev.finite(veh.get("gravity", 9.81), "vehicle.gravity"),
         link_moments=veh.get("link_moments", "track"), curve_geometry=veh.get("curve_geometry", "every_body"),
         normal_iterations=int(veh.get("normal_iterations", 2)), units=units, sources=sources, base=base)
-    rs = veh.get("report_speeds", [])
-    if not isinstance(rs, list):
-        raise RailhuntInputError(f"{source}: [vehicle] report_speeds must be a list of speeds [m/s]")
-    desc.report_speeds = tuple(ev.finite(v, f"report_speeds[{k}]") for k, v in enumerate(rs))
-    if any(v <= 0 for v in desc.report_speeds):
-        raise RailhuntInputError(f"{source}: [vehicle] report_speeds must be positive")
+    desc.report_speeds = _speed_list(veh, "report_speeds", source, ev)
+    desc.assessment_speeds = _speed_list(veh, "assessment_speeds", source, ev)
     desc.category = str(veh.get("category", "freight"))
     desc.reference = str(veh.get("reference", ""))
     if desc.reference and desc.reference not in REFERENCES:
