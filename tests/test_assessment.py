@@ -103,6 +103,8 @@ def test_assess_command_writes_its_files(capsys, tmp_path):
     (["--speeds", "60:50:10"], "--speeds must be"),
     (["--unit", "mph"], "--unit must be"),
     (["--cant", "0.05"], "--cant needs --curve-radius"),
+    (["--cant", "2", "--curve-radius", "600"], "--cant must be an angle below 0.3 rad, got 2"),
+    (["--curve-radius", "5"], "--curve-radius must be finite with |R| >= 10 [m], got 5"),
 ])
 def test_assess_bad_options_are_one_line_errors(capsys, tmp_path, args, words):
     code, _, stderr = cli(capsys, "assess", "--out", tmp_path / "o", *args)

@@ -110,6 +110,24 @@ def test_limit_cycle_figure_draws_oscillation_and_offset(stuck_sweep):
     _close(fig)
 
 
+def test_limit_cycle_figure_marks_only_stopped_runs_as_stopped():
+    """A run whose step's accuracy is not shown ("warning") reached its end: it is drawn with its
+    amplitude and marked apart, not as a stopped run; a hunting band of one speed still shows."""
+    osc = {b: [0, 0, 0, 5e-3, 6e-3, 0] for b in BODIES}
+    off = {b: [0.0] * 6 for b in BODIES}
+    status = ["ok", "ok", "warning", "warning", "ok", "derailed"]
+    res = synthetic.limit_cycles(SPEEDS, osc, off, [np.nan] * 6, status=status)
+    res.hunting_mask = lambda: np.array([False, False, False, False, True, False])
+    fig = res.plot()
+    top = [a for a in fig.axes if a.get_ylabel()][0]
+    lines = {ln.get_label(): ln for ln in top.get_lines()}
+    np.testing.assert_allclose(lines["run stopped (derailed / unloaded)"].get_xdata(), [20.0])
+    np.testing.assert_allclose(lines["step's accuracy not shown"].get_xdata(), [14.0, 16.0])
+    band = [p for p in top.patches if p.get_label() == "hunting"]
+    assert len(band) == 1 and band[0].get_window_extent().width > 1.0
+    _close(fig)
+
+
 # --- a run: phase portrait in one unit, safety figure, no frequency for a stuck run ----------------------
 def _hunting_run():
     t = np.arange(0.0, 8.0, 5e-3)

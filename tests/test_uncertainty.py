@@ -270,6 +270,8 @@ def test_no_cache_switches_the_run_cache_off_for_the_samples(capsys, tmp_path, m
     ("conicity=0.25:0.25", ["LO must be below HI"]),
     ("conicity=low:high", ["must be numbers"]),
     ("conicity", ["expects KEY=LO:HI"]),
+    ("mass=-100:-50", ["uncertain parameter 'mass' at -100 kg (its lower bound)", "mass must be positive"]),
+    ("mass=-1:2000", ["uncertain parameter 'mass' at -1 kg (its lower bound)"]),
 ])
 def test_bad_vary_is_one_line(capsys, tmp_path, vary, words):
     refused(capsys, "uncertainty", "--vehicle", "wickens_wheelset", "--vary", vary, "--scheduler", "serial",

@@ -1025,7 +1025,8 @@ def uncertainty_command(
                             nonlinear_probes=probes, dt=dt, warm_start=warm_start)
     fixed = cli_vehicle._settings(settings) or None
     qois = UQ.check_design(qoi, samples, method, order)      # mistakes are errors before anything runs
-    UQ.check_inputs(vehicle, inputs, fixed)
+    _, checked = UQ.check_inputs(vehicle, inputs, fixed)
+    UQ.check_sampled_values(vehicle, checked, samples, method, fixed)
     out = _out_dir(out)
     bar, callback = _sweep_progress("uncertainty samples")
     count, note = _runs_saved(out / "runs", what="samples")
@@ -1048,7 +1049,7 @@ def uncertainty_command(
         files.append(out / "uncertainty.png")
     runs = res.x.shape[0]
     typer.echo(f"railhunt uncertainty: {res.vehicle}, {runs} runs ({res.method}; {res.computed} computed, "
-               f"{res.loaded} loaded) in {res.wall_s:.1f} s: {res.status}")
+               f"{res.loaded} loaded) in {res.wall_s:.1f} s: {plain(res.message)}")
     for u in res.inputs:
         typer.echo(f"  {u.name}: {u.describe()}")
     for q in res.qois:
@@ -1062,8 +1063,9 @@ def uncertainty_command(
                 line += (f"; Saltelli (SALib) {_fmt(s.salib_total[j], 3)} ± {_fmt(s.salib_total_conf[j], 3)}, "
                          f"{_fmt(s.salib_first_order[j], 3)} ± {_fmt(s.salib_first_order_conf[j], 3)}")
             typer.echo(line)
-        typer.echo("    mean at " + ", ".join(f"{int(n)} runs {_fmt(m, 3)}" for n, m, p in
-                                              zip(s.levels, s.level_mean, s.level_order) if p > 0))
+        levels = [f"{int(n)} runs {_fmt(m, 3)}" for n, m, p in zip(s.levels, s.level_mean, s.level_order) if p > 0]
+        if levels:
+            typer.echo("    mean at " + ", ".join(levels))
         typer.echo(f"    {plain(s.message)}")
     typer.echo("  wrote " + ", ".join(str(f) for f in files))
     if res.status == "failed":

@@ -108,13 +108,11 @@ def assess_command(
         _positive("--dt", dt, "s")
     if f0 is not None:
         _positive("--f0", f0, "Hz")
-    radius = math.inf
-    if curve_radius is not None:
-        radius = float(curve_radius)
-        if radius == 0 or not math.isfinite(radius):
-            raise RailhuntInputError(f"--curve-radius must be finite and non-zero [m], got {curve_radius:g}")
-    if not math.isfinite(cant) or (cant != 0.0 and curve_radius is None):
-        raise RailhuntInputError("--cant needs --curve-radius and a finite angle [rad]")
+    from railhunt.cli_track import curve_options
+
+    # the checks of every command that runs in a curve (simulate, curving, critical-speed)
+    curve = curve_options(curve_radius, cant if cant != 0.0 else None)
+    radius, cant = curve if curve is not None else (math.inf, 0.0)
     v = _speeds(speeds, unit)
     from railhunt.vehicle.description import description_path, load_description
 

@@ -25,13 +25,22 @@ def plot_limit_cycles(result, bodies=None):
         colour = BODY_STYLE.get(b, f"C{k % 10}")      # a described vehicle's bodies: the colour cycle
         ax.plot(v, 1e3 * result.oscillation(b), "o-", ms=3, lw=1, color=colour, label=body_name(b))
         ax_o.plot(v, 1e3 * result.offset(b), "o-", ms=2.5, lw=0.8, color=colour, label=body_name(b))
-    st = result.dataset["status"].values
-    bad = np.array([str(s) != "ok" for s in st])
-    if bad.any():
-        ax.plot(v[bad], np.zeros(bad.sum()), "rx", ms=7, mew=1.5, label="run stopped (derailed / unloaded)")
+    st = np.array([str(s) for s in result.dataset["status"].values])
+    # "warning": the run reached its end, its automatic step's accuracy not shown; anything else stopped
+    stopped = ~np.isin(st, ("ok", "warning"))
+    if stopped.any():
+        ax.plot(v[stopped], np.zeros(stopped.sum()), "rx", ms=7, mew=1.5, label="run stopped (derailed / unloaded)")
+    unshown = st == "warning"
+    if unshown.any():
+        ax.plot(v[unshown], np.zeros(unshown.sum()), "^", ms=5, mfc="none", mec="0.4",
+                label="step's accuracy not shown")
     hunting = result.hunting_mask()
     if hunting.any():
-        ax.axvspan(v[hunting].min(), v[hunting].max(), color="0.92", zorder=0, label="hunting")
+        lo, hi = v[hunting].min(), v[hunting].max()
+        if hi == lo:        # one speed hunts: a band of half the spacing each side, so that it shows
+            half = 0.5 * (float(np.min(np.diff(np.unique(v)))) if np.unique(v).size > 1 else 1.0)
+            lo, hi = lo - half, hi + half
+        ax.axvspan(lo, hi, color="0.92", zorder=0, label="hunting")
     return _speed_panels(fig, ax, ax_o, "oscillation amplitude,\nhalf peak-to-peak [mm]",
                          "offset (centre\nof the motion) [mm]",
                          f"Limit cycles of the perturbed {getattr(result, 'vehicle', '') or 'wagon'} versus speed, "

@@ -554,6 +554,32 @@ def check_inputs(vehicle, inputs, settings: dict | None = None):
     return desc, out
 
 
+def check_sampled_values(vehicle, inputs, samples: int, method: str, settings: dict | None = None) -> None:
+    """Every uncertain parameter at each end of its range (the others at their description's values)
+    must make a valid description: a range that reaches a negative mass is a one-line error before
+    anything runs, not a study whose runs all fail. An end is the distribution's bound where it is
+    finite, else the most extreme value the design of ``samples`` runs by ``method`` samples."""
+    from railhunt.vehicle.description import load_description
+
+    x = None
+    for j, u in enumerate(inputs):
+        if u.name == START_AMPLITUDE:
+            continue
+        ends = []
+        for side, bound, pick in (("lower", u.low, np.min), ("upper", u.high, np.max)):
+            if math.isfinite(bound):
+                ends.append((f"its {side} bound", float(bound)))
+            else:
+                if x is None:
+                    x = np.array([sample_values(sample_key(row)) for row in U.design(inputs, samples, method)])
+                ends.append((f"the {'lowest' if side == 'lower' else 'highest'} value sampled", float(pick(x[:, j]))))
+        for which, value in ends:
+            try:
+                load_description(vehicle, parameters=_with_values(settings or {}, (u.name,), (value,)))
+            except RailhuntInputError as exc:
+                raise RailhuntInputError(f"uncertain parameter '{u.name}' at {value:g} {u.unit} ({which}): {exc}") from None
+
+
 def check_design(qois, samples: int, method: str, order: int) -> list[str]:
     """The quantities asked for (a comma list or a sequence), checked with the design's size,
     method and order; a mistake is a one-line error."""
@@ -644,6 +670,7 @@ def uncertainty_study(vehicle, inputs, *, qois=("linear",), samples: int = 64, m
     x_design = U.design(inputs, samples, method)
     keys = [sample_key(row) for row in x_design]
     x = np.array([sample_values(k) for k in keys])            # the values each run has
+    check_sampled_values(vehicle, inputs, samples, method, fixed)
     unique = list(dict.fromkeys(keys))                        # Saltelli with one input repeats B as AB
     fp = _fingerprint(desc, names, fixed, run_qois, options)
     common = dict(vehicle=str(desc.source), names=names, fixed=fixed, qois=tuple(run_qois), options=options)
