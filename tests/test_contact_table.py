@@ -1,5 +1,6 @@
 """The contact table object (railhunt.contact.table): Hertz/Kalker columns, I/O, arrays, plot."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -232,3 +233,21 @@ def test_kernel_arrays_carry_the_elastic_columns(default_table):
     np.testing.assert_allclose(k["hertz_constant_left"] * (1e-4) ** 1.5, t["hertz_constant_left"] * 0.1 ** 1.5)
     np.testing.assert_array_equal(k["second_kind_right"], t["second_kind_right"])
     np.testing.assert_allclose(k["second_normal_gap_right"], t["second_normal_gap_right"] * 1e-3)
+
+
+def test_a_vehicle_on_1_in_20_rails_has_the_contact_commands_conicity():
+    """UIC60 at 1:20, whose gauge-side flank turns vertical there: a description's built-in rail
+    (the exact head inclined, cut where the flank turns vertical) and `railhunt contact`'s (the
+    upright head rotated by the track geometry, cut the same way) give one equivalent conicity."""
+    from railhunt.contact.geometry import TrackGeometry
+    from railhunt.contact.table import contact_table
+    from railhunt.profiles import s1002, uic60
+    from railhunt.vehicle.model import VehicleModel
+
+    two_axle = Path(__file__).parent / "data" / "vehicles" / "two_axle.toml"
+    model = VehicleModel(two_axle, parameters={"rail_inclination": 20.0})
+    table = next(t for t in model.assembly.tables.values() if t is not None)
+    cmd = contact_table(s1002(), uic60(inclination=0), TrackGeometry(inclination=20.0), y_max=12.0, dy=0.05)
+    amps = [1.0, 2.0, 3.0]
+    np.testing.assert_allclose(table.conicity(amps)[0], cmd.conicity(amps)[0], atol=2e-3)
+    assert np.all(np.isfinite(table.conicity(amps)[0]))

@@ -276,10 +276,23 @@ def test_uic60_gauge_point_1in40(rail40):
     assert gauge_point(rail40, depth=10.0) > g
 
 
-@pytest.mark.parametrize("bad", [20, 10, -40, float("nan"), "steep"])
+@pytest.mark.parametrize("bad", [5, 9.9, -40, float("nan"), "steep"])
 def test_uic60_rejects_bad_inclination(bad):
     with pytest.raises(RailhuntInputError, match="inclination"):
         uic60(inclination=bad)
+
+
+@pytest.mark.parametrize("n", [20, 15, 10])
+def test_uic60_at_1_in_20_and_steeper_is_cut_where_its_flank_turns_vertical(n):
+    """At 1:20 the head's 1:20 gauge-side flank is vertical, steeper it overhangs: the head is kept
+    down to where it stops being a function z(y), still below the gauge point (as
+    contact.geometry.incline_profile cuts a rotated rail), so a vehicle on 1:20 track has a rail."""
+    r = uic60(inclination=n)
+    assert np.all(np.diff(r.y) > 0)
+    g = gauge_point(r)
+    assert r.height(g) == pytest.approx(-14.0, abs=1e-9)
+    full = uic60_mod.inclined_head_points(np.arctan(1.0 / n))
+    assert r.y.size < full[0].size and np.min(r.z) <= -14.0
 
 
 def test_uic60_inclination_direction():

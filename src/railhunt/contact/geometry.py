@@ -40,18 +40,11 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
 from railhunt.errors import RailhuntInputError
-from railhunt.profiles.base import Profile
+from railhunt.profiles.base import MIN_INCLINATION, MIN_RAIL_DEPTH, Profile, cut_to_function  # noqa: F401
 from railhunt.profiles import gauge_point, rail_crown
 
 #: Depth of the gauge point below the rail's highest point [mm] (EN 13848-1).
 GAUGE_POINT_DEPTH = 14.0
-#: An inclined rail whose side overhangs is cut where it does; it must still reach this far
-#: below its top [mm], the depth of the gauge point that places it (the wheel's flange
-#: flank touches the gauge corner above it: S1002's 70° on UIC60's R13 about 10 mm down).
-MIN_RAIL_DEPTH = GAUGE_POINT_DEPTH
-#: Steepest rail inclination 1:N accepted: N >= this [-] (1:10 = 5.7°; track is laid at
-#: 1:20 to 1:40, or upright, N = 0).
-MIN_INCLINATION = 10.0
 
 
 def _positive_finite(name: str, value: float) -> float:
@@ -166,21 +159,7 @@ def incline_profile(rail: Profile, inclination: float) -> Profile:
     c, s = math.cos(theta), math.sin(theta)
     y = rail.y * c - rail.z * s
     z = rail.y * s + rail.z * c
-    if not np.all(np.diff(y) > 0):
-        # a flank steeper than the inclination turns vertical or overhangs (UIC60's 1:20
-        # flank at 1:20): keep the head down to where its side stops being a function z(y)
-        top = int(np.argmax(z))
-        rising = np.diff(y) > 0
-        lo = top - int(np.argmin(rising[:top][::-1])) if not rising[:top].all() else 0
-        hi = top + int(np.argmin(rising[top:])) if not rising[top:].all() else y.size - 1
-        label = rail.source or rail.name
-        for end, what in ((lo, "gauge"), (hi, "field")):
-            if z[top] - z[end] < MIN_RAIL_DEPTH:
-                raise RailhuntInputError(
-                    f"{label}: rail inclined 1:{inclination:g} overhangs on the {what} side "
-                    f"{z[top] - z[end]:.1f} mm below its top (the head must be a function z(y) down "
-                    f"to {MIN_RAIL_DEPTH:g} mm); give an already inclined profile with inclination 0")
-        y, z = y[lo:hi + 1], z[lo:hi + 1]
+    y, z = cut_to_function(y, z, rail.source or rail.name, inclination)
     return Profile(f"{rail.name} 1:{inclination:g}", "rail", y, z,
                    source=rail.source, smoothing=rail.smoothing)
 

@@ -27,6 +27,49 @@ from railhunt.errors import RailhuntInputError
 ProfileKind = Literal["wheel", "rail"]
 
 
+#: An inclined rail whose side overhangs is cut where it does; it must still reach this far
+#: below its top [mm], the depth of the gauge point that places it (EN 13848-1: 14 mm; the wheel's
+#: flange flank touches the gauge corner above it: S1002's 70° on UIC60's R13 about 10 mm down).
+MIN_RAIL_DEPTH = 14.0
+#: Steepest rail inclination 1:N accepted: N >= this [-] (1:10 = 5.7°; track is laid at
+#: 1:20 to 1:40, or upright, N = 0).
+MIN_INCLINATION = 10.0
+
+
+def cut_to_function(y, z, label: str, inclination: float):
+    """The part of an inclined rail head that is a function z(y): a flank steeper than the
+    inclination turns vertical or overhangs (UIC60's 1:20 flank at 1:20), so the head is kept from
+    its top down to where each side stops rising in y.
+
+    Parameters
+    ----------
+    y, z : ndarray
+        The rotated head's points [mm], gauge side first.
+    label : str
+        The profile's name or file, for the error.
+    inclination : float
+        N of the inclination 1:N [-], for the error.
+
+    Raises
+    ------
+    RailhuntInputError
+        If a side is cut less than :data:`MIN_RAIL_DEPTH` below the top.
+    """
+    if np.all(np.diff(y) > 0):
+        return y, z
+    top = int(np.argmax(z))
+    rising = np.diff(y) > 0
+    lo = top - int(np.argmin(rising[:top][::-1])) if not rising[:top].all() else 0
+    hi = top + int(np.argmin(rising[top:])) if not rising[top:].all() else y.size - 1
+    for end, what in ((lo, "gauge"), (hi, "field")):
+        if z[top] - z[end] < MIN_RAIL_DEPTH:
+            raise RailhuntInputError(
+                f"{label}: rail inclined 1:{inclination:g} overhangs on the {what} side "
+                f"{z[top] - z[end]:.1f} mm below its top (the head must be a function z(y) down "
+                f"to {MIN_RAIL_DEPTH:g} mm); give an already inclined profile with inclination 0")
+    return y[lo:hi + 1], z[lo:hi + 1]
+
+
 @dataclass(frozen=True, eq=False)
 class Profile:
     """A wheel or rail profile z(y) in the railhunt convention.

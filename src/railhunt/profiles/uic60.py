@@ -36,7 +36,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from railhunt.errors import RailhuntInputError
-from railhunt.profiles.base import Profile
+from railhunt.profiles.base import MIN_INCLINATION, Profile, cut_to_function
 
 SOURCE = "UIC60 (60E1) head, arcs of tests/data/uic60_head_geometry.txt"
 
@@ -116,11 +116,9 @@ def _inclination_angle(inclination):
         raise RailhuntInputError(f"UIC60: inclination must be a number N (1:N), not {inclination!r}") from None
     if n == 0.0:
         return 0.0
-    if not np.isfinite(n) or n <= 1.0 / FLANK_TAN:
-        # at 1:20 or steeper the gauge-side 1:20 flank becomes vertical or overhanging, and
-        # the head is no longer a function z(y)
+    if not np.isfinite(n) or n < MIN_INCLINATION:
         raise RailhuntInputError(
-            f"UIC60: inclination 1:{inclination} not supported; use 0 (none) or N > 20 (1:N)")
+            f"UIC60: inclination 1:{inclination} not supported; use 0 (none) or N >= {MIN_INCLINATION:g} (1:N)")
     return float(np.arctan(1.0 / n))
 
 
@@ -130,7 +128,8 @@ def uic60_points(inclination=40, step=SAMPLE_STEP):
     Parameters
     ----------
     inclination : float, optional
-        N of the rail inclination 1:N [-]; 0 for none; N > 20 otherwise.
+        N of the rail inclination 1:N [-]; 0 for none; N >= 10 otherwise (at 1:20 and steeper
+        the gauge-side flank is cut where it turns vertical).
     step : float, optional
         Spacing of the points along the curve [mm].
 
@@ -140,7 +139,9 @@ def uic60_points(inclination=40, step=SAMPLE_STEP):
         Lateral [mm] (positive towards the field side) and vertical [mm] (up) coordinates,
         y increasing, origin at the highest point of the inclined head.
     """
-    return inclined_head_points(_inclination_angle(inclination), step)
+    y, z = inclined_head_points(_inclination_angle(inclination), step)
+    # at 1:20 or steeper the gauge-side 1:20 flank is vertical or overhangs: the head down to there
+    return cut_to_function(y, z, "UIC60", inclination)
 
 
 def inclined_head_points(alpha, step=SAMPLE_STEP):
@@ -200,8 +201,8 @@ def uic60(inclination=40, name: str = "UIC60") -> Profile:
     inclination : float, optional
         Rail inclination 1:N given as N [-] (default 40, i.e. 1:40); the rail is rotated
         about its axis by atan(1/N) so that its top leans towards the track centre
-        (negative y). 0 means an upright rail; otherwise N > 20 (at 1:20 the gauge-side
-        flank would be vertical).
+        (negative y). 0 means an upright rail; otherwise N >= 10 (at 1:20 and steeper the
+        gauge-side flank, vertical or overhanging, is cut where it stops being a function z(y)).
     name : str, optional
         Name of the profile.
 
@@ -215,7 +216,7 @@ def uic60(inclination=40, name: str = "UIC60") -> Profile:
     Raises
     ------
     RailhuntInputError
-        For an inclination that is not 0 or a number N > 20.
+        For an inclination that is not 0 or a number N >= 10.
     """
     y, z = uic60_points(inclination)
     src = SOURCE + (f", inclined 1:{inclination:g}" if float(inclination) else ", upright")
