@@ -173,6 +173,8 @@ def test_contact_section_report_renders(tmp_path, y25):
     md = (tmp_path / "report.md").read_text()
     assert "chaos" not in md.lower() and "ok:" not in md
     assert np.isfinite(res.numbers["conicity"][2.0])
+    # the built-in UIC60 comes inclined (its table's geometry says 0): the page gives the track's 1:40
+    assert "rail inclination 1:40" in md and "1:0" not in md
     # where the time went: each section's wall time in numbers.json and at the foot of the page
     numbers = json.loads((tmp_path / "numbers.json").read_text())
     assert numbers["section_wall_s"]["Contact geometry"] == pytest.approx(res.sections[0].wall_s)
@@ -529,3 +531,18 @@ def test_sections_side_by_side_give_the_numbers_of_one_after_the_other(tmp_path,
     t2, n2 = numbers(2)
     assert t1 == t2 == [SECTIONS["bifurcation"], t1[1]] and t1[1].startswith("A run at")
     assert n1 == n2
+
+
+@pytest.mark.parametrize("category, words", [("freight", "α = 0.85 for a freight wagon"),
+                                             ("passenger", "α = 1 for a passenger vehicle")])
+def test_safety_text_names_the_vehicles_category(category, words):
+    import dataclasses
+
+    from railhunt.studies.simulate import simulate_vehicle
+    from railhunt.vehicle.description import load_description
+    from railhunt.vehicle.model import VehicleModel
+
+    desc = dataclasses.replace(load_description(TWO_AXLE), category=category)
+    r = simulate_vehicle(VehicleModel(desc), 20.0, 0.2, dt=2.5e-4)
+    text = page.safety_text(r.safety())
+    assert words in text and ("freight wagon" in text) == (category == "freight")

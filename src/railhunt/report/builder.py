@@ -196,10 +196,14 @@ class Builder:
 
         def geometry(a):
             parts = [f"{a['wheel']} on {a['rail']}"] if "wheel" in a and "rail" in a else []
-            for key, what in (("gauge_mm", "gauge {:g} mm"), ("tape_circle_distance_mm", "tape circles {:g} mm"),
-                              ("inclination", "rail inclination 1:{:g}")):
+            # a built-in rail comes inclined (its geometry's own inclination is 0): the track's is
+            # rail_inclination, where the vehicle's table gives it
+            incl = a.get("rail_inclination", a.get("inclination"))
+            for key, what in (("gauge_mm", "gauge {:g} mm"), ("tape_circle_distance_mm", "tape circles {:g} mm")):
                 if key in a:
                     parts.append(what.format(float(a[key])))
+            if incl is not None:
+                parts.append(f"rail inclination 1:{float(incl):g}" if float(incl) else "upright rail")
             return ", ".join(parts)
 
         tables = contact_tables(self.model)

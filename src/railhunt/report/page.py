@@ -65,6 +65,10 @@ def _ranges(speeds, kinds, which):
     return out
 
 
+#: The vehicle categories of Prud'homme's α (``[vehicle] category``), in words.
+CATEGORY_WORDS = {"freight": "freight wagon", "passenger": "passenger vehicle", "locomotive": "locomotive"}
+
+
 def safety_text(sf: dict) -> str:
     """The running-safety figures of a run (``SimulationResult.safety``) and how they are defined."""
     window = "over the last 5 s" if sf.get("window_s") else "over the run"
@@ -74,7 +78,7 @@ def safety_text(sf: dict) -> str:
             f"EN 14363's limit of 1.2 at 70°); largest |ΣY| per axle as a 2 m sliding mean "
             f"{1e-3 * sf['track_shifting_force_2m_max_N']:.1f} kN against Prud'homme's limit "
             f"α(10 + 2Q0/3) = {1e-3 * sf['prudhomme_limit_N']:.1f} kN (EN 14363, UIC 518; α = {sf['prudhomme_alpha']:g} "
-            f"for a freight wagon, Q0 = {1e-3 * sf['static_wheel_load_N']:.1f} kN the static wheel force); bogie-frame "
+            f"for a {CATEGORY_WORDS.get(sf.get('vehicle_category'), 'vehicle')}, Q0 = {1e-3 * sf['static_wheel_load_N']:.1f} kN the static wheel force); bogie-frame "
             f"lateral acceleration up to {sf['bogie_lateral_acceleration_max_m_s2']:.2f} m/s², carbody "
             f"{sf['carbody_lateral_acceleration_max_m_s2']:.2f} m/s² (centres of mass, unfiltered). Y is the force of "
             "the rail on the wheel, positive towards the left rail; Y/Q is counted positive when the rail pushes the "

@@ -29,7 +29,8 @@ def profile_contact_table(wheel, rail, inclination, gauge, tape_circle_distance,
     wheel, rail : str
         Built-in profile names or profile files.
     inclination : float
-        Rail inclination [rad]-free ratio, e.g. 1/40 [-].
+        N of the rail inclination 1:N [-] (40 for 1:40; 0: the rail profile is upright or already
+        inclined); the table's attribute ``rail_inclination``.
     gauge, tape_circle_distance, wheel_radius : float
         Track gauge, tape-circle distance, nominal rolling radius [m].
     y_max, dy : float
@@ -54,7 +55,10 @@ def profile_contact_table(wheel, rail, inclination, gauge, tape_circle_distance,
     cfile = _cache_dir() / f"contact_{digest}.npz"
     if cache and cfile.is_file():
         try:
-            return ContactTable.load_npz(cfile)
+            table = ContactTable.load_npz(cfile)
+            # the built-in rail comes inclined and its geometry's own inclination is 0: say the track's
+            table.attrs["rail_inclination"] = float(inclination)
+            return table
         except Exception:       # a corrupt cache entry is recomputed
             pass
     wheel_p = builtin_profile(wheel, "wheel")
@@ -69,6 +73,7 @@ def profile_contact_table(wheel, rail, inclination, gauge, tape_circle_distance,
                          diameter_left=d_mm, diameter_right=d_mm)
     table = contact_table(wheel_p, rail_p, geom, y_max=1000.0 * y_max, dy=1000.0 * dy,
                           normal_load=nominal_load, shear_modulus=shear_modulus, poisson=poisson_ratio)
+    table.attrs["rail_inclination"] = float(key["rail_inclination"])
     if cache:
         try:
             cfile.parent.mkdir(parents=True, exist_ok=True)
