@@ -100,7 +100,10 @@ def test_assess_command_writes_its_files(capsys, tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["--psd", "erri-medium"], "--psd must be one of"),
     (["--psd", "erri-low", "--track", "x.csv"], "either --psd or --track"),
-    (["--speeds", "60:50:10"], "--speeds must be"),
+    (["--speeds", "60:50:10"], "--speeds 60:50:10: the stop 50 is below the start 60"),
+    (["--speeds", "10:30:0"], "--speeds 10:30:0: the step must be > 0, got 0"),
+    (["--speeds", "10:30"], "--speeds start:stop:step needs three numbers, got '10:30'"),
+    (["--speeds", "fast"], "--speeds must be start:stop:step or a comma list of numbers, got 'fast'"),
     (["--unit", "mph"], "--unit must be"),
     (["--cant", "0.05"], "--cant needs --curve-radius"),
     (["--cant", "2", "--curve-radius", "600"], "--cant must be an angle below 0.3 rad, got 2"),

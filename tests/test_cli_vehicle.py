@@ -167,6 +167,10 @@ def test_sweep_a_described_vehicle_as_the_y25(capsys, tmp_path):
     assert list(ds["body"].values) == ["wheelset1", "wheelset2", "carbody"]
     assert list(ds["role"].values) == ["wheelset", "wheelset", "carbody"]
     assert "hunting_kind" in ds and ds["oscillation"].attrs["units"] == "m"
+    # every variable and coordinate that has a unit says it; what differs from run to run is data
+    assert ds["speed"].attrs["units"] == "m/s" and ds["realtime_factor"].dims == ("speed",)
+    assert set(ds["dominant_body"].values) <= {"wheelset1", "wheelset2", "carbody"}
+    assert "dominant_body" not in ds.attrs and "realtime_factor" not in ds.attrs
     code, out, err = cli(capsys, *args)
     assert code in (0, None) and "(0 computed, 2 loaded)" in out, err
 

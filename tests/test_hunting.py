@@ -79,11 +79,12 @@ def test_wagon_sweep_dask_equals_serial_and_resumes(tmp_path):
     speeds = [10.0, 30.0]
     serial = limit_cycles(model, speeds, duration=10.0, scheduler="serial", out_dir=tmp_path / "serial")
     dask = limit_cycles(model, speeds, duration=10.0, n_workers=2, out_dir=tmp_path / "dask")
-    xr.testing.assert_identical(serial.dataset, dask.dataset)
+    # the same numbers; each run's real-time factor is its wall time's, so not compared
+    xr.testing.assert_identical(serial.dataset.drop_vars("realtime_factor"), dask.dataset.drop_vars("realtime_factor"))
     assert sorted(dask.recomputed) == speeds
     again = limit_cycles(model, speeds, duration=10.0, scheduler="serial", out_dir=tmp_path / "dask")
     assert again.recomputed == []
-    xr.testing.assert_identical(again.dataset, dask.dataset)
+    xr.testing.assert_identical(again.dataset, dask.dataset)       # loaded: the saved runs, timing included
     # 10 m/s decays, 30 m/s hunts (seed §4)
     osc = serial.wheelset_oscillation()
     assert osc[0] < HUNTING_THRESHOLD < osc[1]

@@ -640,19 +640,6 @@ def _checkpoint_note(checkpoint: Path, duration: float) -> str:
     return f"{t:g} of {duration:g} s simulated, saved in {checkpoint}; continue with the same command and --resume"
 
 
-def _parse_speeds(text: str) -> np.ndarray:
-    """'1:57:1' (start:stop:step, inclusive) or '10,20,30' [m/s]."""
-    try:
-        if ":" in text:
-            a, b, c = (float(v) for v in text.split(":"))
-            if not (c > 0 and b >= a):
-                raise ValueError
-            return np.round(np.arange(a, b + 0.5 * c, c), 10)
-        return np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        raise RailhuntInputError(f"--speeds must be start:stop:step or a comma list, got {text!r}") from None
-
-
 def _sweep_progress(label: str):
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -698,7 +685,7 @@ def sweep_command(
 
     from railhunt.errors import positive_values
 
-    v = np.asarray(positive_values("--speeds", _parse_speeds(speeds), "m/s"))
+    v = np.asarray(positive_values("--speeds", cli_track.parse_speeds(speeds), "m/s"))
     _positive("--duration", duration, "s")
     if dt is not None:
         _positive("--dt", dt, "s")
@@ -749,7 +736,6 @@ def critical_speed_command(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object with the speeds."),
     quick: bool = typer.Option(False, "--quick", help="Coarser: eigenvalues on a coarser grid, bisections to 0.25 m/s, shorter escape runs."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="Only 'serial' (the default): the search runs in this process, each run from the one before, independent runs as ensembles on numba's threads."),
-    connect_timeout: float = typer.Option(5.0, "--connect-timeout", help=_TIMEOUT_HELP),
     settings: Optional[list[str]] = typer.Option(None, "--set", help=_SET_HELP),
     contact: Optional[str] = typer.Option(None, "--contact", help=_CONTACT_HELP),
     vehicle: Optional[str] = typer.Option(None, "--vehicle", help=_VEHICLE_HELP),
@@ -757,7 +743,7 @@ def critical_speed_command(
     bands: Optional[list[Path]] = typer.Option(None, "--bands", help="The summary.json of a `railhunt uncertainty` run (or its directory): each speed is written with its 5-95 % band (docs/uncertainty.md); repeatable, a later file's quantities replacing an earlier one's."),
     continuation: bool = typer.Option(False, "--continuation/--no-continuation", help=(
         "Also continue the branch of cycles from the lowest cycle found and compare its lowest fold with the "
-        "nonlinear critical speed (about 2 min more on the Cooperrider car: off by default).")),
+        "nonlinear critical speed (several minutes more: off by default; docs/vehicles.md gives its time).")),
     no_cache: bool = typer.Option(False, "--no-cache", help=_NO_CACHE_HELP),
     curve_radius: Optional[float] = typer.Option(None, "--curve-radius", help=cli_track.CURVE_RADIUS_HELP),
     cant: Optional[float] = typer.Option(None, "--cant", help=cli_track.CANT_HELP),
@@ -772,7 +758,6 @@ def critical_speed_command(
 
         band_set = load_band_files(bands)     # a bad bands file is an error before anything runs
     curve = cli_track.curve_options(curve_radius, cant)
-    _positive("--connect-timeout", connect_timeout, "s")
     if scheduler is not None and scheduler != "serial":
         raise RailhuntInputError(f"--scheduler {scheduler}: critical-speed runs in this process (each run of its "
                                  "search starts from the one before, the independent ones as ensembles on "

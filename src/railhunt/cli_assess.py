@@ -19,16 +19,9 @@ def _speeds(text: str, unit: str) -> list[float]:
     """'60:120:10' (start:stop:step, inclusive) or '60,80' in ``unit`` → m/s."""
     if unit not in ("m/s", "km/h"):
         raise RailhuntInputError(f"--unit must be m/s or km/h, got {unit!r}")
-    try:
-        if ":" in text:
-            a, b, c = (float(v) for v in text.split(":"))
-            if not (c > 0 and b >= a):
-                raise ValueError
-            vals = np.round(np.arange(a, b + 0.5 * c, c), 10)
-        else:
-            vals = np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        raise RailhuntInputError(f"--speeds must be start:stop:step or a comma list, got {text!r}") from None
+    from railhunt.cli_track import parse_speeds
+
+    vals = parse_speeds(text)
     if vals.size == 0 or not np.all(np.isfinite(vals) & (vals > 0)):
         raise RailhuntInputError(f"--speeds must be finite and > 0 [{unit}]")
     return [float(v) / 3.6 if unit == "km/h" else float(v) for v in vals]

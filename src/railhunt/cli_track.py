@@ -16,6 +16,27 @@ CANT_HELP = "Cant angle [rad] raising the outer rail (0.0734 rad = 110 mm on the
 CANT_HEIGHT_HELP = "Cant height [mm] over the 1500 mm base (instead of --cant)."
 
 
+def parse_speeds(text: str, option: str = "--speeds"):
+    """'60:120:10' (start:stop:step, inclusive) or '60,80' → the values (unit as given); each
+    mistake is a one-line error that says what is wrong."""
+    import numpy as np
+
+    try:
+        parts = [float(v) for v in text.split(":" if ":" in text else ",")]
+    except ValueError:
+        raise RailhuntInputError(f"{option} must be start:stop:step or a comma list of numbers, got {text!r}") from None
+    if ":" not in text:
+        return np.array(parts)
+    if len(parts) != 3:
+        raise RailhuntInputError(f"{option} start:stop:step needs three numbers, got {text!r}")
+    a, b, c = parts
+    if not c > 0:
+        raise RailhuntInputError(f"{option} {text}: the step must be > 0, got {c:g}")
+    if not b >= a:
+        raise RailhuntInputError(f"{option} {text}: the stop {b:g} is below the start {a:g}")
+    return np.round(np.arange(a, b + 0.5 * c, c), 10)
+
+
 def curve_options(curve_radius: Optional[float], cant: Optional[float], cant_height: Optional[float] = None):
     """(radius [m], cant [rad]) from the options, or None for straight track; bad values are one-line errors."""
     from railhunt.track.geometry import cant_angle

@@ -115,8 +115,9 @@ class PerturbedSweep:
         return out
 
     def stopped(self) -> dict:
-        """Speed [m/s] → message of every run that stopped."""
-        return {float(v): m for v, s, m in zip(self.speeds, self.status, self.message) if s != "ok"}
+        """Speed [m/s] → message of every run that stopped ("warning": it reached its end, its
+        automatic step's accuracy not shown)."""
+        return {float(v): m for v, s, m in zip(self.speeds, self.status, self.message) if s not in ("ok", "warning")}
 
     def to_xarray(self):
         import xarray as xr

@@ -32,7 +32,7 @@ from railhunt.text import speed_text
 N_MAXIMA = 40
 #: Version of what :func:`run_summary_task` returns: part of the sweep's fingerprint, so that
 #: runs saved by another version are recomputed, not combined with new ones.
-SUMMARY_VERSION = 1
+SUMMARY_VERSION = 2
 #: Averaging window of the amplitudes [s] (seed Fig. 11: the last 5 s of 25 s runs).
 WINDOW = 5.0
 #: Running-safety maxima of a sweep run (``SimulationResult.safety`` keys → variable, unit, meaning).
@@ -140,10 +140,13 @@ def run_summary_task(speed, *, recipe: str, digest: str, duration: float = 25.0,
                       {"units": "1", "long_name": "1: an automatic step whose check showed its accuracy"}),
          "dt_note": ((), "" if step is None else "; ".join([step.note()] + (
              [r.options["end_check"]] if "end_check" in r.options else []))),
-         "status": ((), r.status), "message": ((), r.message)},
+         "status": ((), r.status), "message": ((), r.message),
+         # per run, so data, not attributes (a sweep keeps only the attributes every run agrees on)
+         "dominant_body": ((), dominant, {"long_name": "body of the largest oscillation"}),
+         "realtime_factor": ((), float(r.realtime_factor), {"units": "1", "long_name": "simulated s per wall s"})},
         coords={"body": bodies, "role": ("body", roles), "state": [s[0] for s in lay.states]},
-        attrs={"status": r.status, "message": r.message, "dominant_body": dominant, "frequency_body": body_f,
-               "vehicle": lay.vehicle, "realtime_factor": float(r.realtime_factor), "speed_m_s": float(speed)})
+        attrs={"status": r.status, "message": r.message, "frequency_body": body_f, "vehicle": lay.vehicle,
+               "speed_m_s": float(speed)})
     return ds
 
 
@@ -271,6 +274,7 @@ class LimitCycleResult:
 
     def to_xarray(self):
         ds = self.dataset.copy()
+        ds["speed"].attrs["units"] = "m/s"
         ds["hunting_kind"] = ("speed", self.hunting_kind())
         ds.attrs.update(vehicle=self.vehicle, status=self.status, message=self.message)
         return ds

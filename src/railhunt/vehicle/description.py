@@ -48,8 +48,7 @@ ELEMENT_KINDS = {
 #: would feed energy into the vehicle; a preload or a clearance may have either sign).
 NON_NEGATIVE = {"stiffness", "damping", "c_stick", "c_slip", "friction_force", "impact_stiffness", "stick_stiffness",
                 "friction_coefficient", "radius_roll_pitch", "radius_yaw", "sharpness", "travel"}
-_ELEMENT_COMMON = {"name", "kind", "bodies", "at", "points", "offsets", "direction", "directions", "mirror",
-                   "each", "source", "record"}
+_ELEMENT_COMMON = {"name", "kind", "bodies", "at", "points", "direction", "directions", "mirror", "each", "source"}
 _BODY_KEYS = {"name", "mass", "inertia", "position", "coordinates", "follows", "each", "source"}
 _WHEELSET_KEYS = {"name", "mass", "inertia", "position", "coordinates", "contact", "formulation",
                   "friction_coefficient", "normal_damping", "normal_damping_law", "gyroscopic", "roll_moment_lever",
