@@ -892,3 +892,54 @@ def test_a_cluster_of_folds_is_not_ok():
     doubts = quality([19.0, 19.05, 19.1, 19.11])
     assert len(doubts) == 1 and "4 folds within" in doubts[0] and "zig-zag" in doubts[0]
     assert quality([19.0, 25.0, 28.0]) == [] and quality([19.0, 19.05]) == []
+
+
+def test_an_orbit_within_the_tolerance_of_the_unit_circle_is_undetermined(tmp_path):
+    # The normal form's nontrivial multiplier is exp((2r² − 4r⁴)T) exactly: 1 at the fold (r² = 1/2)
+    # and at the Hopf point (r = 0). With the multipliers resolved to ±0.05 the orbits whose exact
+    # multiplier lies within 0.05 of 1 are neither stable nor unstable, and every output says so.
+    from railhunt.dynamics.periodic import stability_class
+
+    pb = hopf_problem(400)
+    pb.stability_tol = 0.05
+    r = hopf_snlc_cycle_radius(-0.1, stable=True)
+    orb = find_periodic_orbit(pb, np.array([r + 0.01, 0.0]), 6.0, -0.1)
+    br = continue_periodic_orbits(pb, orb, direction=-1, ds=0.05, ds_max=0.1, p_min=-0.3, p_max=0.05, max_points=60)
+    seen = set()
+    for pt in br.points:
+        rr = abs(pt.u[0])
+        mu = math.exp((2 * rr * rr - 4 * rr ** 4) * 2 * math.pi)
+        if abs(abs(mu) - 1.0) < 0.05 - 1e-3:
+            assert pt.stability == "undetermined" and not pt.stable, (pt.parameter, mu)
+        elif mu < 0.95 - 1e-3:
+            assert pt.stability == "stable" and pt.stable and pt.n_unstable == 0
+        elif mu > 1.05 + 1e-3:
+            assert pt.stability == "unstable" and not pt.stable and pt.n_unstable == 1
+        seen.add(pt.stability)
+    assert seen == {"stable", "unstable", "undetermined"}
+    n = br.stability_counts()
+    assert n["undetermined"] >= 1 and sum(n.values()) == len(br.points)
+    assert br.summary()["stability"] == n and br.summary()["stability_tol"] == 0.05
+    ds = br.to_xarray()
+    assert list(ds["stability"].values) == [pt.stability for pt in br.points]
+    assert int(ds["stable"].sum()) == n["stable"]
+    br.to_csv(tmp_path / "b.csv")
+    rows = [ln.split(",") for ln in (tmp_path / "b.csv").read_text().splitlines()]
+    col = rows[0].index("stability")
+    assert [r[col] for r in rows[1:]] == [pt.stability for pt in br.points]
+    assert all(r[rows[0].index("stable")] == "0" for r in rows[1:] if r[col] == "undetermined")
+    fig = br.plot()
+    assert f"({n['stable']} stable, {n['undetermined']} undetermined)" in fig.axes[0].get_title()
+    assert any(t.get_text() == "orbits (undetermined)" for t in fig.axes[0].get_legend().get_texts())
+    # kept through a checkpoint
+    br.save_checkpoint(tmp_path / "ck.npz", "s")
+    back = Branch.load_checkpoint(tmp_path / "ck.npz", "s")
+    assert [pt.stability for pt in back.points] == [pt.stability for pt in br.points]
+    assert back.stability_tol == 0.05
+    # the verdict itself, the trivial multiplier already removed
+    assert stability_class(np.array([0.9, 0.2]), 0.05) == "stable"
+    assert stability_class(np.array([1.0014, 0.2]), 0.01) == "undetermined"
+    assert stability_class(np.array([0.991, 0.2]), 0.01) == "undetermined"
+    assert stability_class(np.array([1.011, 0.2]), 0.01) == "unstable"
+    assert stability_class(np.array([np.nan, 0.2]), 0.01) == "undetermined"
+    assert stability_class(np.zeros(0), 0.01) == "undetermined"

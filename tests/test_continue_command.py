@@ -131,6 +131,29 @@ def test_a_user_written_vehicle_gets_the_same_command(tmp_path):
     assert (out / "branch.csv").read_text().splitlines()[0].startswith("speed_m_s,period_s,stable")
 
 
+def test_a_failed_start_writes_every_file_with_what_it_computed(tmp_path):
+    # At 3 m/s, far below its nonlinear critical speed (62.98 m/s), the two-axle wagon settles at
+    # rest: Newton's method finds the stationary solution, the start orbit does not converge and
+    # the command fails (exit 1). It still writes every file the docs name: the branch with its
+    # columns and no orbits, and in summary.json why it stopped, what the start tried, the options.
+    out = tmp_path / "failed"
+    proc = run("continue", "--vehicle", TWO_AXLE, "--from-speed", 3, "--to", 2, "--max-points", 3, "--settle", 2,
+               "--threads", 1, "--out", out)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert "failed: the start orbit at 3 m/s did not converge" in proc.stdout
+    for name in ("branch.nc", "branch.csv", "special_points.csv", "summary.json", "bifurcation.png"):
+        assert (out / name).is_file(), name
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "failed" and s["n_points"] == 0 and "did not converge" in s["message"]
+    assert s["start_speed"] == 3.0 and s["start"].startswith("3 m/s: no orbit")
+    assert s["options"]["from_speed_m_s"] == 3.0 and s["options"]["max_points"] == 3
+    assert s["stability"] == {"stable": 0, "unstable": 0, "undetermined": 0}
+    rows = (out / "branch.csv").read_text().splitlines()
+    assert len(rows) == 1 and "stability" in rows[0].split(",") and "amplitude_wheelset1_y_m" in rows[0]
+    with xr.open_dataset(out / "branch.nc") as ds:
+        assert ds.sizes["point"] == 0 and ds.attrs["status"] == "failed"
+
+
 def test_auto_start_enters_and_moves_the_start_as_stated(monkeypatch):
     # The start's automatic choices (auto_start), on a stand-in: the perturbed vehicle comes to rest
     # below 26 m/s, and the start orbit converges only at the speeds in `good`. From 30 m/s towards

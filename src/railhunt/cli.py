@@ -944,14 +944,20 @@ def continue_command(
         else:
             br = VC.vehicle_branch(model, from_speed=from_speed, to_speed=to, settings=chosen, **start, **common)
     files = [out / "branch.nc", out / "branch.csv", out / "special_points.csv", out / "summary.json"]
-    if br.points:
-        write_netcdf_atomic(br.to_xarray(), files[0])
-        br.to_csv(files[1])
-        br.special_to_csv(files[2])
-        write_text_atomic(files[3], json.dumps(br.summary(), indent=2, default=float))
-        if not no_plots:
-            _save_fig(br.plot(), out / "bifurcation.png")
-            files.append(out / "bifurcation.png")
+    # every file, also for a branch that failed at its start: its columns with no rows, and in
+    # summary.json why it stopped, the start's attempts and the options it ran with
+    summary = br.summary()
+    summary["options"] = {"vehicle": vehicle or "y25_empty", "from_speed_m_s": None if from_hopf else from_speed,
+                          "to": to, "parameter": parameter, "log": log, "from_hopf": from_hopf,
+                          "max_points": max_points, "set": list(settings or []),
+                          "settings": br.extra.get("settings") or chosen.describe()}
+    write_netcdf_atomic(br.to_xarray(), files[0])
+    br.to_csv(files[1])
+    br.special_to_csv(files[2])
+    write_text_atomic(files[3], json.dumps(summary, indent=2, default=float))
+    if not no_plots:
+        _save_fig(br.plot(), out / "bifurcation.png")
+        files.append(out / "bifurcation.png")
     if br.extra.get("start"):
         typer.echo(f"railhunt continue: start: {br.extra['start']}")
     typer.echo(f"railhunt continue: {br.extra.get('settings') or chosen.describe()}")
@@ -962,9 +968,11 @@ def continue_command(
     if br.points:
         v = br.parameter
         where = "" if parameter is None else f" of {parameter} at {from_speed:g} m/s"
-        typer.echo(f"  {len(br.points)} orbits from {v.min():.6g} to {v.max():.6g} {unit}{where} in {br.wall_s:.1f} s "
-                   f"({br.n_runs} runs of one period)")
-        typer.echo("  wrote " + ", ".join(str(f) for f in files))
+        n = br.stability_counts()
+        typer.echo(f"  {len(br.points)} orbits ({n['stable']} stable, {n['unstable']} unstable, {n['undetermined']} "
+                   f"undetermined: within ±{br.stability_tol:g} of the unit circle) from {v.min():.6g} to "
+                   f"{v.max():.6g} {unit}{where} in {br.wall_s:.1f} s ({br.n_runs} runs of one period)")
+    typer.echo("  wrote " + ", ".join(str(f) for f in files) + ("" if br.points else " (no orbits)"))
     if br.status != "ok":
         raise SystemExit(1)
 

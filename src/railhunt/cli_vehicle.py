@@ -233,7 +233,8 @@ def critical_speed(vehicle, out: Path, settings, json_out, quick, continuation: 
     typer.echo(f"railhunt critical-speed: {model.name}: {res.status}")
     typer.echo(f"  linear critical speed (friction sticking where the vehicle has dry friction): "
                f"{lin.critical_speed:.2f} m/s ({3.6 * lin.critical_speed:.0f} km/h), "
-               f"{lin.frequency_hz:.2f} Hz, mode dominated by {res.linear_mode_body} ({lin.dominant_state})")
+               f"{lin.frequency_hz:.2f} Hz, mode dominated by {res.linear_mode_body} "
+               f"(its coordinate that moves most: {lin.dominant_state})")
     found = (f"{nl.critical_speed:.2f} ± {nl.uncertainty:.2f} m/s ({nl.bracket[0]:.2f}–{nl.bracket[1]:.2f}), "
              f"{'+'.join(nl.bodies)} hunting, {nl.frequency_hz:.2f} Hz" if np.isfinite(nl.critical_speed)
              else nl.message)
@@ -250,7 +251,9 @@ def critical_speed(vehicle, out: Path, settings, json_out, quick, continuation: 
     for q in ("linear", "nonlinear", "onset"):
         if isinstance(s.get(q), dict) and "band" in s[q]:
             typer.echo(f"  {q} with its band: {s[q]['text']}")
-    typer.echo(f"  {nl.n_runs} runs, {nl.simulated_s:.0f} s simulated, {res.wall_s:.0f} s")
+    counts = res.run_counts()
+    typer.echo(f"  {sum(n for n, _ in counts.values())} runs, {sum(t for _, t in counts.values()):.0f} s simulated ("
+               + ", ".join(f"{k} {n} runs, {t:.0f} s" for k, (n, t) in counts.items()) + f"), {res.wall_s:.0f} s")
     beside = set(s.get("concurrent_stages", ()))
     typer.echo("  wall time: " + ", ".join(f"{k} {v:.1f} s" + (" (in a thread beside the others)" if k in beside else "")
                                          for k, v in s["stage_wall_s"].items()))

@@ -87,7 +87,14 @@ LOCATE_FLOQUET_TOL = 1e-3
 
 @dataclass
 class BranchPoint:
-    """A converged point of a branch (unknowns unscaled; tangent in scaled coordinates)."""
+    """A converged point of a branch (unknowns unscaled; tangent in scaled coordinates).
+
+    ``stable`` is True only where the multipliers show it (``stability`` "stable", every
+    nontrivial |μ| < 1 − the problem's ``stability_tol``); ``n_unstable`` counts those with
+    |μ| > 1 + ``stability_tol``. ``stability`` is "stable", "unstable" or "undetermined"
+    (:func:`railhunt.dynamics.periodic.stability_class`; by default from ``stable`` and
+    ``n_unstable``, "undetermined" where neither shows).
+    """
 
     parameter: float
     u: np.ndarray
@@ -100,6 +107,11 @@ class BranchPoint:
     stable: bool
     n_unstable: int
     data: dict = field(default_factory=dict)
+    stability: str = ""
+
+    def __post_init__(self):
+        if not self.stability:
+            self.stability = "stable" if self.stable else ("unstable" if self.n_unstable else "undetermined")
 
 
 #: message of a fold found by a real multiplier through +1 where the parameter turns (:func:`_detect`)
@@ -145,6 +157,9 @@ class Branch:
     parameter_name, parameter_unit : str
     observables, observable_units : list of str
         Names of the amplitudes in ``data["amplitude"]`` (periodic branches).
+    stability_tol : float
+        How well the multipliers are resolved [-]: within this of the unit circle a point's
+        stability is "undetermined" (:class:`BranchPoint`); NaN where not followed here.
     """
 
     points: list = field(default_factory=list)
@@ -159,6 +174,7 @@ class Branch:
     n_runs: int = 0
     base: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
+    stability_tol: float = math.nan
 
     # -- views ------------------------------------------------------------------------------
     @property
@@ -167,7 +183,19 @@ class Branch:
 
     @property
     def stable(self) -> np.ndarray:
+        """Which points are shown stable (not the undetermined ones), shape (n,)."""
         return np.array([pt.stable for pt in self.points], dtype=bool)
+
+    @property
+    def stability(self) -> np.ndarray:
+        """"stable", "unstable" or "undetermined" for every point, shape (n,) (:class:`BranchPoint`)."""
+        return np.array([pt.stability for pt in self.points], dtype=str)
+
+    def stability_counts(self) -> dict:
+        """How many points are stable, unstable and undetermined: {verdict: count}."""
+        from railhunt.dynamics.periodic import STABILITY_CLASSES
+
+        return {k: sum(pt.stability == k for pt in self.points) for k in STABILITY_CLASSES}
 
     def data(self, key: str) -> np.ndarray:
         return np.array([pt.data[key] for pt in self.points])
@@ -213,13 +241,19 @@ class Branch:
 
         pn, pu = self.parameter_name, self.parameter_unit
         n = len(self.points)
-        ns = max((pt.spectrum.size for pt in self.points), default=0)
+        # one multiplier column at least: scipy's netCDF3 reader cannot read a 0 × 0 variable (an
+        # empty branch, e.g. one whose start failed)
+        ns = max((pt.spectrum.size for pt in self.points), default=1)
         mult = np.full((n, ns), np.nan + 0j)
         for k, pt in enumerate(self.points):
             mult[k, :pt.spectrum.size] = pt.spectrum
         ds = xr.Dataset(coords={"point": np.arange(n), "multiplier": np.arange(ns)})
         ds[pn] = ("point", self.parameter, {"units": pu, "long_name": "continuation parameter"})
-        ds["stable"] = ("point", self.stable.astype(np.int8), {"long_name": "1 = stable (all nontrivial |multipliers| < 1)"})
+        ds["stable"] = ("point", self.stable.astype(np.int8),
+                        {"long_name": "1 = shown stable (all nontrivial |multipliers| < 1 - stability_tol)"})
+        ds["stability"] = ("point", np.array([pt.stability for pt in self.points], dtype=str),
+                           {"long_name": "stable, unstable (a |multiplier| > 1 + stability_tol) or undetermined "
+                                         "(the largest within stability_tol of the unit circle)"})
         ds["n_unstable"] = ("point", np.array([pt.n_unstable for pt in self.points], dtype=np.int32),
                             {"long_name": "number of multipliers outside the unit circle"})
         ds["multiplier_real"] = (("point", "multiplier"), mult.real, {"units": "1", "long_name": "Floquet multiplier, real part (trivial one removed; by decreasing modulus)"})
@@ -253,6 +287,7 @@ class Branch:
         ds["special_message"] = ("special", np.array([s.message for s in sp], dtype=str))
         ds.attrs.update(status=self.status, message=self.message, parameter=pn, wall_s=float(self.wall_s),
                         n_runs=int(self.n_runs), title="railhunt branch of periodic orbits",
+                        stability_tol=float(self.stability_tol),
                         symmetric_orbits=int(bool(self.extra.get("symmetric", False))))
         return ds
 
@@ -261,7 +296,7 @@ class Branch:
         from railhunt.fileio import write_text_atomic
 
         pn, pu = self.parameter_name, self.parameter_unit
-        head = [f"{pn}_{_unit_tag(pu)}", "period_s", "stable", "n_unstable", "max_abs_multiplier",
+        head = [f"{pn}_{_unit_tag(pu)}", "period_s", "stable", "stability", "n_unstable", "max_abs_multiplier",
                 "leading_multiplier_real", "leading_multiplier_imag"]
         head += [f"amplitude_{o}_{u}" for o, u in zip(self.observables, self.observable_units)]
         head += ["residual", "iterations"]
@@ -270,7 +305,7 @@ class Branch:
             mu = pt.spectrum
             lead = mu[int(np.argmax(np.abs(mu)))] if mu.size and np.all(np.isfinite(mu)) else complex("nan")
             row = [f"{pt.parameter:.10g}", f"{pt.data.get('period', np.nan):.10g}", str(int(pt.stable)),
-                   str(pt.n_unstable), f"{abs(lead):.8g}", f"{lead.real:.8g}", f"{lead.imag:.8g}"]
+                   pt.stability, str(pt.n_unstable), f"{abs(lead):.8g}", f"{lead.real:.8g}", f"{lead.imag:.8g}"]
             row += [f"{a:.8g}" for a in np.atleast_1d(pt.data.get("amplitude", []))]
             row += [f"{pt.residual:.3g}", str(pt.iterations)]
             lines.append(",".join(row))
@@ -290,6 +325,8 @@ class Branch:
 
     def summary(self) -> dict:
         return {"status": self.status, "message": self.message, "n_points": len(self.points),
+                "stability": self.stability_counts(),
+                "stability_tol": None if not math.isfinite(self.stability_tol) else self.stability_tol,
                 "parameter_range": [float(np.min(self.parameter)), float(np.max(self.parameter))] if self.points else None,
                 "special_points": [{"kind": s.kind, self.parameter_name: s.parameter, "located": s.located,
                                     "period_s": s.data.get("period"), "message": s.message} for s in self.special],
@@ -320,7 +357,8 @@ class Branch:
         meta = dict(status=self.status, message=self.message, parameter_name=self.parameter_name,
                     parameter_unit=self.parameter_unit, observables=self.observables,
                     observable_units=self.observable_units, wall_s=self.wall_s, n_runs=self.n_runs,
-                    data_keys=keys, special=[_special_json(s) for s in self.special], extra=self.extra)
+                    data_keys=keys, special=[_special_json(s) for s in self.special], extra=self.extra,
+                    stability_tol=self.stability_tol)
         with atomic_path(path, ".tmp.npz") as tmp:
             np.savez(tmp, signature=np.array(signature), meta=np.array(json.dumps(meta)),
                      parameter=self.parameter, u=np.array([pt.u for pt in self.points]),
@@ -331,6 +369,7 @@ class Branch:
                      condition=np.array([pt.condition for pt in self.points]),
                      spectrum=spec, spectrum_size=np.array([pt.spectrum.size for pt in self.points]),
                      stable=self.stable, n_unstable=np.array([pt.n_unstable for pt in self.points]),
+                     stability=np.array([pt.stability for pt in self.points], dtype=str),
                      base=np.zeros(0) if self.base is None else self.base, **arrays)
         return path
 
@@ -350,14 +389,20 @@ class Branch:
                          observable_units=meta["observable_units"], wall_s=meta["wall_s"], n_runs=meta["n_runs"])
                 br.base = z["base"].copy() if z["base"].size else None
                 br.extra = meta.get("extra", {})
+                br.stability_tol = float(meta.get("stability_tol", math.nan))
                 data = {k: z[f"data_{k}"] for k in meta["data_keys"]}
+                # a checkpoint written before the verdicts were kept: its "stable" meant only "no
+                # multiplier shown outside", so those points are not shown stable
+                verdicts = (z["stability"] if "stability" in z.files else
+                            np.where(z["n_unstable"] > 0, "unstable", "undetermined"))
                 for k in range(z["parameter"].size):
                     spec = z["spectrum"][k, :int(z["spectrum_size"][k])].copy()
                     br.points.append(BranchPoint(float(z["parameter"][k]), z["u"][k].copy(), z["tangent"][k].copy(),
                                                  float(z["ds"][k]), int(z["iterations"][k]), float(z["residual"][k]),
-                                                 float(z["condition"][k]), spec, bool(z["stable"][k]),
+                                                 float(z["condition"][k]), spec, str(verdicts[k]) == "stable",
                                                  int(z["n_unstable"][k]),
-                                                 {key: (v[k].copy() if v[k].ndim else float(v[k])) for key, v in data.items()}))
+                                                 {key: (v[k].copy() if v[k].ndim else float(v[k])) for key, v in data.items()},
+                                                 str(verdicts[k])))
                 br.special = [_special_from_json(s) for s in meta["special"]]
                 return br
         except (OSError, KeyError, ValueError):
@@ -842,12 +887,15 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         return int(np.sum(np.abs(mu) > 1.0 + stab_tol)) if mu.size else 0
 
     def make_point(z, t, ds_used, it, res, lin, fz):
+        from railhunt.dynamics.periodic import stability_class
+
         u, p = sc.up(z)
         mu = spectrum(lin) if spectrum else np.zeros(0)
         n_unst = n_unstable(mu)
+        verdict = stability_class(mu, stab_tol)
         data = point_data(u, p, lin) if point_data else {}
-        return BranchPoint(p, u, t, ds_used, it, res, _cond(np.vstack([fz, t[None, :]])), mu, n_unst == 0,
-                           n_unst, data)
+        return BranchPoint(p, u, t, ds_used, it, res, _cond(np.vstack([fz, t[None, :]])), mu, verdict == "stable",
+                           n_unst, data, verdict)
 
     param_step = False          # the first step is one in the parameter alone (its secant may turn)
     if branch is not None and branch.points:
@@ -857,9 +905,11 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
         t = last.tangent
         ds = last.ds
         prev_wall = branch.wall_s
+        branch.stability_tol = stab_tol
     else:
         branch = branch or Branch()
         prev_wall = 0.0
+        branch.stability_tol = stab_tol
         if first_special is not None:
             branch.special.append(first_special)
         z = sc.z(u0, p0)

@@ -229,7 +229,9 @@ class LinearStabilityResult:
     mode : ndarray, complex
         Its right eigenvector.
     dominant_state : str
-        The state with the largest participation in the critical mode.
+        The state with the largest participation in the critical mode; for a vehicle
+        (:func:`railhunt.studies.vehicle_hunting.linear_stability`) the coordinate that moves most
+        in it, the one whose body is ``dominant_body`` (:func:`railhunt.vehicle.layout.mode_coordinate`).
     eligible : ndarray, bool, shape (n_speeds, n)
         Which tracked eigenvalues count (the frequency band, not neutral, not zero).
     modes : ndarray, complex, shape (n_speeds, n, n) or None

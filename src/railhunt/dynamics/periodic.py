@@ -49,7 +49,7 @@ from railhunt.solver.status import status_message
 
 __all__ = ["LSTSQ_RCOND", "NEUTRAL_FRICTION_RCOND", "no_start", "flow_end_states", "rk4_variational", "Section", "coordinate_section",
            "ShootingProblem", "Linearization", "PeriodicOrbit", "find_periodic_orbit",
-           "floquet_multipliers", "nontrivial_multipliers", "floquet_split", "flow_alignment", "poincare_jacobian",
+           "floquet_multipliers", "nontrivial_multipliers", "stability_class", "floquet_split", "flow_alignment", "poincare_jacobian",
            "section_basis", "stability_of", "section_crossings", "crossing_states", "orbit_from_trajectory"]
 
 
@@ -873,6 +873,37 @@ def stability_of(multipliers, tol: float = 1e-6) -> tuple[bool, int]:
     """(stable, number of multipliers with |μ| > 1 + tol); pass the nontrivial ones."""
     n_out = int(np.sum(np.abs(np.asarray(multipliers)) > 1.0 + tol))
     return n_out == 0, n_out
+
+
+#: The three verdicts of :func:`stability_class`.
+STABILITY_CLASSES = ("stable", "unstable", "undetermined")
+
+
+def stability_class(multipliers, tol: float = 1e-6) -> str:
+    """What the nontrivial multipliers of an orbit show about its stability.
+
+    Parameters
+    ----------
+    multipliers : array_like, complex
+        The Floquet multipliers without the trivial one (:func:`floquet_split`) [-].
+    tol : float
+        How well they are resolved [-]: the band 1 − tol ≤ |μ| ≤ 1 + tol cannot be told from the
+        unit circle.
+
+    Returns
+    -------
+    str
+        "unstable" where some |μ| > 1 + tol; "stable" where every |μ| < 1 − tol; else
+        "undetermined": the largest lies within ``tol`` of the unit circle (a multiplier that has
+        just crossed, an undamped mode, a sticking friction state), or there are none or they are
+        not finite, so the stability is not shown at this accuracy.
+    """
+    mu = np.abs(np.asarray(multipliers))
+    if mu.size == 0 or not np.all(np.isfinite(mu)):
+        return "undetermined"
+    if np.any(mu > 1.0 + tol):
+        return "unstable"
+    return "stable" if np.all(mu < 1.0 - tol) else "undetermined"
 
 
 # ---------------------------------------------------------------------------------------------

@@ -15,13 +15,19 @@ _MARKERS = {"fold": ("o", "C3", "fold"), "period_doubling": ("s", "C1", "period 
             "torus": ("D", "C4", "torus"), "hopf": ("^", "C2", "Hopf"), "branch_point": ("x", "C5", "branch point")}
 
 
-def _runs(mask):
-    """(start, stop) index pairs of the runs of equal values in a boolean array (stop inclusive + 1)."""
-    if mask.size == 0:
+#: Line style of an orbit's stability verdict (BranchPoint.stability): an undetermined orbit's
+#: multipliers do not show it stable or unstable, so it is drawn as neither.
+STABILITY_STYLE = {"stable": "-", "unstable": "--", "undetermined": ":"}
+
+
+def _runs(values):
+    """(start, stop) index pairs of the runs of equal values in an array (stop inclusive + 1)."""
+    values = np.asarray(values)
+    if values.size == 0:
         return []
-    edges = np.flatnonzero(np.diff(mask.astype(int))) + 1
+    edges = np.flatnonzero(values[1:] != values[:-1]) + 1
     starts = np.concatenate([[0], edges])
-    stops = np.concatenate([edges, [mask.size]])
+    stops = np.concatenate([edges, [values.size]])
     return list(zip(starts, stops))
 
 
@@ -56,11 +62,11 @@ def plot_branch(branch, ax=None, observable: str | None = None, scale: float | N
     if scale is None:
         scale = 1e3 if unit == "m" else 1.0
     shown_unit = "mm" if (unit == "m" and scale == 1e3) else unit
-    stable = branch.stable
-    for a, b in _runs(stable):
+    verdict = branch.stability
+    for a, b in _runs(verdict):
         lo, hi = max(a - 1, 0), b          # overlap by one point so the line is unbroken
-        ax.plot(p[lo:hi], scale * y[lo:hi], ls="-" if stable[a] else "--", color=color,
-                label=(label or "orbits") + (" (stable)" if stable[a] else " (unstable)"))
+        ax.plot(p[lo:hi], scale * y[lo:hi], ls=STABILITY_STYLE.get(verdict[a], ":"), color=color,
+                label=(label or "orbits") + f" ({verdict[a]})")
     seen = set()
     for s in branch.special:
         marker, c, text = _MARKERS.get(s.kind, ("*", "k", s.kind))
@@ -94,9 +100,11 @@ def branch_title(branch) -> str:
     """What a bifurcation diagram shows, in words: the branch, its range and its folds; the status
     only where the branch did not end "ok" (the message itself is in summary.json)."""
     p, unit = branch.parameter, branch.parameter_unit
-    n_stable = int(np.count_nonzero(branch.stable))
+    n = branch.stability_counts()
+    # an undetermined orbit is counted as such, never among the stable ones
+    counts = f"{n['stable']} stable" + (f", {n['undetermined']} undetermined" if n["undetermined"] else "")
     lines = [f"Limit cycles by continuation in {branch.parameter_name}: {p.size} orbits "
-             f"({n_stable} stable) from {np.min(p):.4g} to {np.max(p):.4g} {unit}"]
+             f"({counts}) from {np.min(p):.4g} to {np.max(p):.4g} {unit}"]
     folds = [s.parameter for s in branch.special if s.kind == "fold"]
     if folds:
         lines.append("folds at " + ", ".join(f"{v:.4g}" for v in sorted(folds)) + f" {unit}")

@@ -58,9 +58,21 @@ NEUTRAL_DAMPING = 1e-4
 
 def hunting_branches(result, n_modes: int = 3) -> list[int]:
     """Branches of a linear-stability result that are, at some grid speed, among the ``n_modes``
-    least-damped eligible oscillatory modes (the hunting modes), least damped first; undamped
-    branches (|ζ| < :data:`NEUTRAL_DAMPING` at every speed) are left out."""
+    least-damped eligible oscillatory hunting modes, least damped first.
+
+    A hunting mode is one whose largest coordinate is a lateral displacement or a yaw
+    (:func:`railhunt.vehicle.layout.is_hunting_mode`, at each grid speed, where the result has
+    its modes and state names); undamped branches (|ζ| < :data:`NEUTRAL_DAMPING` at every speed)
+    are left out. Measured on a passenger coach: without the first test, its four wheelsets'
+    250 Hz vertical modes on the contact springs (ζ 0.045) were among the least damped.
+    """
+    from railhunt.vehicle.layout import is_hunting_mode
+
     shown = result.eligible & (result.eigenvalues.imag > 0)
+    if result.modes is not None and result.state_names:
+        kinds = getattr(result, "state_kinds", None)
+        for i, k in zip(*np.nonzero(shown)):
+            shown[i, k] = is_hunting_mode(result.modes[i, :, k], result.state_names, kinds)
     zeta = np.where(shown, result.damping_ratio, np.inf)
     neutral = np.all(~shown | (np.abs(result.damping_ratio) < NEUTRAL_DAMPING), axis=0)
     zeta[:, neutral] = np.inf

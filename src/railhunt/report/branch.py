@@ -87,9 +87,9 @@ def branch_section(br, *, start: str, reference=None, note: str = "") -> dict:
                         f"speed by simulation, {ref:.2f} m/s ({src}).")
     tables = []
     if 0 < len(pts) <= MAX_LISTED:
-        tables.append((["speed [m/s]", "period [s]", "residual", "Newton iterations", "stable"],
+        tables.append((["speed [m/s]", "period [s]", "residual", "Newton iterations", "stability"],
                        [[f"{p.parameter:.4f}", f"{p.data.get('period', math.nan):.6f}", f"{p.residual:.2g}",
-                         str(p.iterations), "yes" if p.stable else f"no ({p.n_unstable} outside)"] for p in pts]))
+                         str(p.iterations), p.stability + (f" ({p.n_unstable} outside)" if p.n_unstable else "")] for p in pts]))
     if br.special:
         rows = []
         for s in br.special:
@@ -127,8 +127,10 @@ def stability_loss_section(br, *, start: str, reference=None) -> dict:
     """
     pts = br.points
     v = br.parameter if pts else np.array([math.nan])
-    # the first special point between a stable orbit and an unstable one
-    k_loss = next((k for k in range(len(pts) - 1) if pts[k].stable and not pts[k + 1].stable), None)
+    # the first special point between an orbit with no multiplier shown outside the unit circle and
+    # one with some (an orbit with a multiplier within the tolerance of the circle, e.g. a sticking
+    # friction state's, is not shown stable, but it is where a multiplier leaves that counts)
+    k_loss = next((k for k in range(len(pts) - 1) if pts[k].n_unstable == 0 < pts[k + 1].n_unstable), None)
     losses = [s for s in br.special if s.index == k_loss
               and s.kind in ("torus", "period_doubling", "branch_point", "fold")]
     first = losses[0] if losses else None

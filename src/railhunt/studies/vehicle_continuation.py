@@ -808,7 +808,11 @@ def _follow(model, settings: BranchSettings, *, speed, axis, p0, p1, p_min, p_ma
             return Branch(status="failed", message=f"failed: the start orbit at {v_start:g} m/s did not converge "
                                                    f"(guess residual {start.guess_residual:.3g}): {start.orbit.message}"
                                                    f"; start: " + "; ".join(notes),
-                          parameter_name=name, parameter_unit=unit)
+                          parameter_name=name, parameter_unit=unit, observables=observables(model)[1],
+                          observable_units=observables(model)[2], stability_tol=settings.stability_tol,
+                          # what the start computed, each speed tried: kept in summary.json
+                          extra={"start": "; ".join(notes), "start_speed": v_start, "method": settings.method,
+                                 "tol": settings.tol, **where})
         sh, orbit = start.shooting, start.orbit
         if axis is not None and settings.friction:
             # a parameter branch measures the arclength in the residual scales
@@ -872,7 +876,9 @@ class _AttractorWatch:
     def __call__(self, br):
         self.branch = br
         pts = br.points
-        if len(pts) >= 2 and pts[-2].stable and not pts[-1].stable:
+        # a multiplier leaving the unit circle (n_unstable), not the verdict "stable": the Y25's
+        # sticking friction states keep multipliers within the tolerance of the circle
+        if len(pts) >= 2 and pts[-2].n_unstable == 0 < pts[-1].n_unstable:
             k = len(pts) - 2
             if any(sp.kind == "branch_point" and sp.index == k for sp in br.special) and \
                     not any(sp.kind == "fold" and sp.index == k for sp in br.special):
@@ -950,7 +956,10 @@ def follow_by_simulation(model: VehicleModel, br: Branch, to_speed: float, steps
         # the last stable orbit among the last few: a multiplier just detected outside the unit circle
         # right before the corrector fails may be the failure's noise; the simulation from the
         # stable orbit before it says what the motion does
-        stable = [k for k in range(max(0, len(br.points) - REENTRY_BACK), len(br.points)) if br.points[k].stable]
+        # (no multiplier outside the circle: one within the tolerance, a sticking friction state's, is
+        # no reason not to simulate from it)
+        stable = [k for k in range(max(0, len(br.points) - REENTRY_BACK), len(br.points))
+                  if br.points[k].n_unstable == 0]
         if not stable:
             break
         last = br.points[stable[-1]]

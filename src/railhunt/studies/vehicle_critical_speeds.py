@@ -63,6 +63,17 @@ class VehicleCriticalSpeeds:
     not_computed: dict = field(default_factory=dict)     # stage → why it did not run
     concurrent: list = field(default_factory=list)       # stages run in a thread beside the others
 
+    def run_counts(self) -> dict:
+        """The simulation runs of every stage that ran: {stage: (runs, simulated time [s])}, the
+        nonlinear critical speed first; the continuation's shooting runs (one period each) are not
+        among them."""
+        out = {"nonlinear critical speed": (int(self.nonlinear.n_runs), float(self.nonlinear.simulated_s))}
+        if self.onset is not None:
+            out["onset"] = (len(self.onset.trials), float(sum(tr.duration for tr in self.onset.trials)))
+        if self.upper is not None:
+            out["second saddle node"] = (int(self.upper.n_runs), float(self.upper.simulated_s))
+        return out
+
     def summary(self) -> dict:
         """The numbers of ``critical_speed.json``, the same keys for every vehicle."""
         def num(v):
@@ -93,8 +104,11 @@ class VehicleCriticalSpeeds:
                           "joins": b.joins, "frequency_hz": num(b.lowest.frequency) if b.lowest else None,
                           "runs": len(b.trials)} for b in nl.branches],
             "settings": dict(nl.settings),
-            "runs": nl.n_runs,
+            "runs": nl.n_runs,                  # the nonlinear critical speed's
             "simulated_s": nl.simulated_s,
+            "runs_total": sum(n for n, _ in self.run_counts().values()),     # every stage's
+            "simulated_total_s": sum(t for _, t in self.run_counts().values()),
+            "runs_by_stage": {k: {"runs": n, "simulated_s": t} for k, (n, t) in self.run_counts().items()},
             "wall_s": self.wall_s,
             "stage_wall_s": dict(self.stage_wall_s),
             "concurrent_stages": list(self.concurrent),
@@ -301,6 +315,8 @@ def _critical_speeds(model, *, v_range, quick, continuation, onset, second_saddl
             hopf = res.upper
             res.upper, wall = _second_saddle(model, lin, quick, dt, say, start)
             res.upper.message += f" (the cycle born at the linear critical speed: {hopf.message})"
+            res.upper.n_runs += hopf.n_runs             # both searches' runs were made
+            res.upper.simulated_s += hopf.simulated_s
             stages["second saddle node"] += wall
             clock["t"] = time.perf_counter()
         if res.upper.status not in ("ok", "none"):

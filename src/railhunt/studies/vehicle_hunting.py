@@ -19,7 +19,7 @@ from railhunt.studies import step as S
 from railhunt.studies import vehicle_ensemble as E
 from railhunt.vehicle import kernel as K
 from railhunt.text import body_name, speed_text
-from railhunt.vehicle.layout import mode_body
+from railhunt.vehicle.layout import mode_body, mode_coordinate
 from railhunt.vehicle.model import VehicleModel
 
 #: Steps [s] the automatic step chooses from (whole divisors of the 5 ms output interval).
@@ -1153,9 +1153,13 @@ def linear_stability(model: VehicleModel, v_lo: float, v_hi: float, *, n_grid: i
     res = linear_critical_speed(jac, v_lo, v_hi, n_grid=n_grid, xtol=xtol, state_names=names, **LINEAR_MODE_FILTER)
     res.state_kinds = model.state_kinds()
     if res.mode is not None and np.size(res.mode):
+        # the body and the state by one criterion, the coordinate that moves most: the largest
+        # participation factor may be another body's (the coach: wheelset2 moves most, wheelset1_yaw
+        # participates most) or a friction state's (the Y25: K_primary_ws4_left_y) [N]
         res.dominant_body = mode_body(res.mode, names, res.state_kinds) or ""
+        res.dominant_state = mode_coordinate(res.mode, names, res.state_kinds) or res.dominant_state
     if res.status == "ok":
-        # named by the body that moves most: the largest component may be a friction state [N]
         res.message = (f"ok: critical speed {speed_text(res.critical_speed, 2)}, {res.frequency_hz:.2f} Hz, "
-                       f"mode dominated by {body_name(res.dominant_body) if res.dominant_body else 'no body'}")
+                       f"mode dominated by {body_name(res.dominant_body) if res.dominant_body else 'no body'}"
+                       + (f" ({res.dominant_state}, the coordinate that moves most)" if res.dominant_state else ""))
     return res

@@ -26,7 +26,7 @@ import numpy as np
 
 from railhunt.dynamics.ramp import escape_resolution
 from railhunt.studies import step as S
-from railhunt.studies.vehicle_hunting import DEFAULT_DT, leading_bodies, run
+from railhunt.studies.vehicle_hunting import DEFAULT_DT, leading_bodies, run as _run
 from railhunt.vehicle.model import VehicleModel
 
 #: A wheelset is on its flange where the contact angle of its table exceeds this [rad]: S1002 on
@@ -80,12 +80,15 @@ class SecondSaddleNode:
     status: str = "ok"
     message: str = ""
     wall_s: float = 0.0
+    n_runs: int = 0                   # runs made: the small start, the walk up and the escape runs
+    simulated_s: float = 0.0          # their simulated time [s]
 
     def summary(self) -> dict:
         def num(v):
             return float(v) if v is not None and np.isfinite(v) else None
 
-        return {"saddle_node_upper_m_s": num(self.speed), "saddle_node_upper_uncertainty_m_s": num(self.uncertainty),
+        return {"saddle_node_upper_runs": self.n_runs, "saddle_node_upper_simulated_s": self.simulated_s,
+                "saddle_node_upper_m_s": num(self.speed), "saddle_node_upper_uncertainty_m_s": num(self.uncertainty),
                 "saddle_node_upper_jump_m_s": num(self.jump_speed), "saddle_node_upper_status": self.status,
                 "saddle_node_upper_message": self.message}
 
@@ -163,6 +166,13 @@ def second_saddle_node(model: VehicleModel, linear_speed: float, *, v_max: float
         v_max = (1.5 * linear_speed if np.isfinite(linear_speed) else
                  1.5 * float(start[0]) if start is not None else None)
     res = SecondSaddleNode(model.name, math.nan, math.nan, math.nan, status="none")
+
+    def run(model, speed, duration, **kw):     # every run counted, with the time it simulated
+        r = _run(model, speed, duration, **kw)
+        res.n_runs += 1
+        res.simulated_s += float(r.t[-1] - r.t[0]) if len(r.t) else 0.0
+        return r
+
     onset = flange_reach(model)
     if start is None and (not np.isfinite(linear_speed) or not linear_speed + 1.0 < v_max):
         res.message = (f"none: the centred motion is stable up to {v_max:g} m/s, so no small cycle is born below it"

@@ -98,14 +98,22 @@ def body_of_state(name: str) -> str:
     return name.split("_")[0]
 
 
-def mode_body(mode, state_names, state_kinds=None) -> str | None:
-    """The body whose coordinates move most in a mode (its displacement part; rates and dry-friction
-    states do not name a body): largest |component| over the lateral, vertical, longitudinal, roll and
-    yaw coordinates [m or rad, compared as they are].
+#: Endings of the coordinates that can name a mode's body (:func:`mode_coordinate`).
+MODE_COORDINATES = ("_y", "_yaw", "_roll", "_z", "_x")
+#: Endings of the coordinates of a hunting mode: lateral displacement and yaw (the kinematic
+#: oscillation of a wheelset and the bogie or body it steers). A mode whose largest coordinate is
+#: another (a wheelset bouncing on its contact springs, a frame pitching) is not hunting.
+HUNTING_COORDINATES = ("_y", "_yaw")
+
+
+def mode_coordinate(mode, state_names, state_kinds=None) -> str | None:
+    """The coordinate that moves most in a mode: the state of largest |component| among the lateral,
+    vertical, longitudinal, roll and yaw coordinates [m or rad, compared as they are]; rates and
+    dry-friction states are not coordinates, so they never name it.
 
     With ``state_kinds`` (0 a coordinate, 1 a rate, 2 a first-order state: any assembled vehicle's
-    ``VehicleModel.state_kinds()``) the coordinates are the states of kind 0 and a coordinate
-    ``<body>_<coordinate>`` names its body; without, the wagon's layout (its first :data:`N_DOF` states).
+    ``VehicleModel.state_kinds()``) the coordinates are the states of kind 0; without, the wagon's
+    layout (its first :data:`N_DOF` states). None where the mode has no such coordinate.
     """
     import numpy as np
 
@@ -113,17 +121,29 @@ def mode_body(mode, state_names, state_kinds=None) -> str | None:
     names = list(state_names)
     if state_kinds is None:
         idx = range(min(N_DOF, len(names)))
-        body = body_of_state
     else:
         idx = [k for k, kind in enumerate(state_kinds) if kind == 0 and k < len(names)]
-        body = lambda n: n.rsplit("_", 1)[0]      # noqa: E731
-    per_body = {}
+    best, size = None, -1.0
     for k in idx:
-        n = names[k]
-        if n.endswith(("_y", "_yaw", "_roll", "_z", "_x")):
-            b = body(n)
-            per_body[b] = max(per_body.get(b, 0.0), float(abs(mode[k])))
-    return max(per_body, key=per_body.get) if per_body else None
+        if names[k].endswith(MODE_COORDINATES) and float(abs(mode[k])) > size:
+            best, size = names[k], float(abs(mode[k]))
+    return best
+
+
+def mode_body(mode, state_names, state_kinds=None) -> str | None:
+    """The body whose coordinates move most in a mode: the body of :func:`mode_coordinate`
+    (``<body>_<coordinate>``; without ``state_kinds``, the wagon's layout names it)."""
+    name = mode_coordinate(mode, state_names, state_kinds)
+    if name is None:
+        return None
+    return body_of_state(name) if state_kinds is None else name.rsplit("_", 1)[0]
+
+
+def is_hunting_mode(mode, state_names, state_kinds=None) -> bool:
+    """Whether a mode's largest coordinate (:func:`mode_coordinate`) is a lateral displacement or a
+    yaw (:data:`HUNTING_COORDINATES`)."""
+    name = mode_coordinate(mode, state_names, state_kinds)
+    return name is not None and name.endswith(HUNTING_COORDINATES)
 
 
 def n_state(formulation: str = "rigid") -> int:
