@@ -199,7 +199,9 @@ def test_the_second_fold_is_passed_by_a_jump(wagon):
     d = lambda x, y: np.max(np.abs((x - y)[:-1] / sh.u_scale(x[-1])[:-1]))
     assert d(far.u, a.u) > 0.2 * d(b.u, a.u) and d(far.u, b.u) < 4 * d(b.u, a.u)
     assert b.n_unstable == 1 and abs(b.spectrum).max() > 1.1
-    assert far.n_unstable == 0 and far.stable
+    # no multiplier outside the circle; the sticking friction states sit on it (1 ± 1e-4), so the
+    # verdict is "undetermined", not "stable" (dynamics.periodic.stability_class)
+    assert far.n_unstable == 0 and far.stability == "undetermined"
 
 
 def test_the_small_cycle_loses_its_stability_at_a_torus_bifurcation(wagon):
@@ -232,7 +234,8 @@ def test_the_small_cycle_loses_its_stability_at_a_torus_bifurcation(wagon):
     def pair(pt):       # the complex pair of largest modulus away from the neutral multipliers
         mu = pt.spectrum[(np.abs(pt.spectrum - 1) > 1e-3) & (np.abs(pt.spectrum.imag) > 1e-3)]
         return mu[np.argmax(np.abs(mu))]
-    assert a.stable and abs(pair(a)) < 1.0 and not b.stable and b.n_unstable == 2 and abs(pair(b)) > 1.002
+    assert a.n_unstable == 0 and abs(pair(a)) < 1.0 and b.stability == "unstable" and b.n_unstable == 2
+    assert abs(pair(b)) > 1.002
     assert 0.2 < abs(np.angle(pair(b))) < 0.45
     assert np.sum(np.abs(np.abs(b.spectrum) - 1) < 1e-3) >= 20          # the sticking friction states
     kinds = [s.kind for s in br.special]
@@ -254,8 +257,10 @@ def test_wagon_branch_in_mu_meets_the_ramp(wagon):
     key = "contact.friction_coefficient"
     br = VC.vehicle_parameter_branch(wagon, parameter=key, to_value=0.15, speed=18.0, enter_speed=30.0,
                                      max_points=40)
-    stable = [pt.parameter for pt in br.points if pt.stable]
-    assert br.points[0].stable and not all(pt.stable for pt in br.points), br.message
+    # no multiplier shown outside the circle (the sticking friction states keep the verdict at
+    # "undetermined", dynamics.periodic.stability_class)
+    stable = [pt.parameter for pt in br.points if pt.n_unstable == 0]
+    assert br.points[0].n_unstable == 0 and not all(pt.n_unstable == 0 for pt in br.points), br.message
     mu_end = min(stable)
     assert 0.15 < mu_end < 0.29
     ncs = nonlinear_critical_speed(WagonModel(wagon.params.replace(**{key: mu_end})), 30.0, 10.0, tol=0.1)
@@ -389,7 +394,7 @@ def test_wagon_branch_through_the_fold(wagon):
     # apart from the orbits at corners the branch was carried across
     corners = [sp.parameter for sp in br.special if sp.kind in (VC.REENTRY_KIND, "branch_point")]
     unstable = [(round(float(pt.parameter), 4), int(pt.n_unstable), round(float(np.max(np.abs(pt.spectrum))), 3))
-                for pt in br.points[:fold.index + 1] if not pt.stable and pt.parameter > fold.parameter + 0.05
+                for pt in br.points[:fold.index + 1] if pt.n_unstable > 0 and pt.parameter > fold.parameter + 0.05
                 and not any(abs(pt.parameter - c) < 0.05 for c in corners)]
     assert not unstable, (unstable, [(sp.kind, round(float(sp.parameter), 4)) for sp in br.special], br.message)
 
