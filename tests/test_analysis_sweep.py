@@ -111,6 +111,54 @@ def test_failed_runs_are_recorded(tmp_path):
     assert not run_path(tmp_path, -1.0).exists()
 
 
+def _interrupted_task(value, *, how):
+    """failing_task, but a Ctrl-C arrives during the run of 2.0: as itself, or as numba turns one
+    inside a compiled call into a SystemError whose cause is the KeyboardInterrupt ("none": no Ctrl-C)."""
+    if value == 2.0 and how != "none":
+        if how == "numba":
+            raise SystemError("CPUDispatcher(<function rk4_hooked>) returned a result with an exception set") \
+                from KeyboardInterrupt()
+        raise KeyboardInterrupt
+    return failing_task(value)
+
+
+@pytest.mark.parametrize("how", ["plain", "numba"])
+def test_a_ctrl_c_in_a_serial_run_stops_the_sweep_and_is_not_a_failed_run(tmp_path, how):
+    seen = []
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(_interrupted_task, [1.0, -1.0, 2.0, 3.0], out_dir=tmp_path, scheduler="serial",
+                  progress=lambda d, n: seen.append(d), fingerprint="t", how=how)
+    assert run_path(tmp_path, 1.0).is_file()
+    # the failed run and the interrupted one leave no file; the sweep stopped before 3.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run_1.nc"]
+    assert seen == [0, 1, 2]                    # the interrupted run was not counted as done
+    again = run_sweep(_interrupted_task, [1.0, -1.0, 2.0, 3.0], out_dir=tmp_path, scheduler="serial",
+                      fingerprint="t", how="none")
+    assert again.loaded == [1.0] and again.recomputed == [2.0, 3.0] and list(again.failed) == [-1.0]
+    assert again.message.startswith("partial: 3 of 4 runs (2 computed, 1 loaded)")
+
+
+def test_interrupted_finds_a_ctrl_c_along_the_chain():
+    from railhunt.errors import interrupted
+
+    def raised(outer, inner, cause=True):
+        """``outer`` raised while ``inner`` is handled: ``inner`` its context, and its cause if ``cause``."""
+        try:
+            try:
+                raise inner
+            except BaseException as exc:
+                raise outer from (exc if cause else None)
+        except BaseException as exc:
+            return exc
+
+    assert interrupted(KeyboardInterrupt())
+    assert interrupted(raised(SystemError("x"), KeyboardInterrupt()))
+    assert interrupted(raised(RuntimeError("x"), KeyboardInterrupt(), cause=False))
+    assert interrupted(raised(ValueError("z"), raised(SystemError("x"), KeyboardInterrupt())))
+    assert not interrupted(raised(SystemError("x"), ValueError("y")))
+    assert not interrupted(ValueError("y"))
+
+
 def test_duplicate_keys_are_an_input_error(tmp_path):
     with pytest.raises(RailhuntInputError, match="same run file key"):
         run_sweep(failing_task, [1.0, 1.0 + 1e-14], out_dir=tmp_path, scheduler="serial")

@@ -207,6 +207,30 @@ def test_ctrl_c_in_a_dask_sweep_is_one_line_and_the_sweep_resumes(tmp_path):
     assert f"{3 - saved} computed, {saved} loaded" in again.stdout
 
 
+def test_ctrl_c_in_a_serial_sweep_stops_it_and_the_sweep_resumes(tmp_path):
+    # in this process the interrupt mostly lands inside a compiled run, which numba turns into a
+    # SystemError: it must stop the sweep, not be recorded as a failed run
+    out = tmp_path / "sweep"
+    runs = out / "runs"
+    args = ["sweep", "--speeds", "10:16:2", "--duration", 25, "--scheduler", "serial", "--no-cache", "--out", out]
+    seen = []
+
+    def into_the_second_run():      # past its set-up (Python) and into its integration (compiled)
+        if not seen and any(runs.glob("run_*.nc")):
+            seen.append(time.monotonic())
+        return bool(seen) and time.monotonic() - seen[0] > 0.8
+
+    proc, stdout, stderr = _interrupt_when(args, into_the_second_run)
+    assert proc.returncode == 130, stderr
+    saved = len(list(runs.glob("run_*.nc")))
+    assert 1 <= saved < 4
+    assert stderr.splitlines() == [f"railhunt: interrupted; {saved} of 4 runs saved in {runs}; the same command resumes"]
+    assert stdout == "" and not (out / "sweep.nc").exists()     # the sweep did not carry on
+    again = run(*args)
+    assert again.returncode == 0, again.stderr
+    assert f"({4 - saved} computed, {saved} loaded)" in again.stdout and "failed" not in again.stdout
+
+
 def test_ctrl_c_in_contact_is_one_line(tmp_path):
     proc, stdout, stderr = _interrupt_when(["contact", "--dy", 0.01, "--out", tmp_path / "c"],
                                            lambda: time.sleep(2.0) is None)
@@ -228,6 +252,22 @@ def test_an_unreachable_scheduler_is_one_line_after_the_timeout(capsys, tmp_path
             "--out", tmp_path / "x", words=[address, "1 s"])
     assert time.monotonic() - t0 < 15           # Dask's default would wait 30 s before failing
     assert not (tmp_path / "x" / "runs").exists()
+
+
+@pytest.mark.parametrize("address, words, seconds", [
+    ("foo", ["'foo' is not a Dask scheduler address"], 0),
+    ("tcp://127.0.0.1:{port}", ["no Dask scheduler answered", "within 1 s"], 1),
+])
+def test_a_bad_scheduler_is_one_line_to_the_end_of_the_process(tmp_path, address, words, seconds):
+    # in a process of its own: a half-made Client left to its __del__ at the exit waited 10 s and
+    # printed a TimeoutError traceback after the error line
+    address = address.format(port=_free_port())
+    t0 = time.monotonic()
+    proc = run("sweep", "--vehicle", REPO / "tests" / "data" / "vehicles" / "two_axle.toml", "--speeds", "10,20",
+               "--duration", 1, "--scheduler", address, "--connect-timeout", 1, "--out", tmp_path / "x")
+    assert_one_line_error(proc, *words)
+    assert time.monotonic() - t0 < seconds + 8          # start-up and the timeout; no 10 s close
+    assert proc.stdout == ""
 
 
 @pytest.mark.parametrize("args, words", [

@@ -726,7 +726,7 @@ def sweep_command(
     from railhunt.text import plain
 
     typer.echo(f"railhunt sweep: {plain(res.message)} ({len(res.recomputed)} computed, "
-               f"{v.size - len(res.recomputed)} loaded)")
+               f"{len(res.loaded)} loaded)")
     header, rows = sweep_table(res)
     widths = [max(len(c) for c in col) for col in zip(header, *rows)]
     for line in [header] + rows:

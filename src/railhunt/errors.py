@@ -37,3 +37,33 @@ def read_toml(path, what: str | None = None) -> dict:
         raise RailhuntInputError(f"{name}: cannot read ({exc.strerror})") from None
     except tomllib.TOMLDecodeError as exc:
         raise RailhuntInputError(f"{name}: not valid TOML ({str(exc).splitlines()[0]})") from None
+
+
+def interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` is a Ctrl-C: a ``KeyboardInterrupt``, or an exception whose chain of causes
+    and contexts holds one.
+
+    A Ctrl-C that arrives inside a numba-compiled call comes out of the call as ``SystemError:
+    CPUDispatcher(...) returned a result with an exception set``, the ``KeyboardInterrupt`` only as
+    its cause; an ``except Exception`` that records failures would take it for a failed run.
+    """
+    todo, seen = [exc], set()
+    while todo:
+        e = todo.pop()
+        if e is None or id(e) in seen:
+            continue
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        todo += [e.__cause__, e.__context__]
+    return False
+
+
+def reraise_interrupt(exc: BaseException) -> None:
+    """Raise ``KeyboardInterrupt`` if ``exc`` is a Ctrl-C (:func:`interrupted`); else return.
+
+    Called first in every ``except Exception`` that records a failed run and goes on, so that a
+    Ctrl-C stops the command (which says what is saved) instead of being recorded as a failure.
+    """
+    if interrupted(exc):
+        raise KeyboardInterrupt from exc

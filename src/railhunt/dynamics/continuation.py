@@ -54,7 +54,7 @@ from typing import Callable
 
 import numpy as np
 
-from railhunt.errors import RailhuntInputError
+from railhunt.errors import RailhuntInputError, reraise_interrupt
 from railhunt.dynamics.periodic import LSTSQ_RCOND
 
 __all__ = ["BranchPoint", "SpecialPoint", "Branch", "continue_branch", "branch_quality", "PeriodicBranchProblem",
@@ -1191,6 +1191,7 @@ def _diagnosis(problem, sc, z) -> str:
         u, p = sc.up(z)
         return "; " + diag(u, p)
     except Exception as exc:  # a diagnosis must never hide the failure it explains
+        reraise_interrupt(exc)
         return f"; (diagnosis failed: {exc})"
 
 
@@ -1221,7 +1222,8 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
         if point_data and sp.located:
             try:
                 sp.data = {key: v for key, v in point_data(sp.u, sp.parameter, None).items()}
-            except Exception:
+            except Exception as exc:
+                reraise_interrupt(exc)
                 sp.data = {}
         elif "period" in b.data:
             sp.data = {"period": 0.5 * (a.data["period"] + b.data["period"])}
@@ -1292,7 +1294,8 @@ def _detect(problem, sc, branch, k, z_k, t_k, fz_k, ds_k, tol, locate, period_sc
         if point_data and sp.located:
             try:
                 sp.data = dict(point_data(sp.u, sp.parameter, None))
-            except Exception:
+            except Exception as exc:
+                reraise_interrupt(exc)
                 sp.data = {}
         branch.special.append(sp)
     return None

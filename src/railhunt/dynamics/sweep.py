@@ -27,7 +27,7 @@ import xarray as xr
 
 from railhunt.fileio import netcdf_engine, write_netcdf_atomic
 
-from railhunt.errors import RailhuntInputError
+from railhunt.errors import RailhuntInputError, reraise_interrupt
 
 __all__ = ["SweepResult", "run_sweep", "run_key", "run_path", "task_fingerprint", "netcdf_engine", "local_cluster",
            "connect_scheduler"]
@@ -268,6 +268,7 @@ def run_sweep(task: Callable[..., xr.Dataset], values: Sequence, *, out_dir, sch
             try:
                 ds = task(v, **task_kwargs)
             except Exception as exc:
+                reraise_interrupt(exc)      # a Ctrl-C is not a failed run: the sweep stops, unrecorded
                 finish(v, k, error=f"{type(exc).__name__}: {exc}")
             else:
                 finish(v, k, ds)
@@ -379,10 +380,30 @@ def connect_scheduler(address: str, timeout: float = CONNECT_TIMEOUT):
         # client that fails to connect leaves nothing behind in dask's configuration
         return Client(address, timeout=timeout, set_as_default=False)
     except ValueError as exc:       # not an address: "missing port number", "unknown address scheme"
+        _close_half_made(exc)
         raise RailhuntInputError(f"'{address}' is not a Dask scheduler address such as tcp://host:8786 "
                                  f"({exc})") from None
-    except (OSError, TimeoutError):
+    except (OSError, TimeoutError) as exc:
+        _close_half_made(exc)
         raise RailhuntInputError(f"no Dask scheduler answered at {address} within {timeout:g} s") from None
+
+
+def _close_half_made(exc: BaseException) -> None:
+    """Close the ``Client`` whose constructor raised ``exc`` (found in the traceback's frames).
+
+    Its event loop runs only until this process starts to exit: left to its ``__del__`` there, the
+    close waits 10 s for the loop and prints a ``TimeoutError`` traceback after the one-line error.
+    """
+    from distributed import Client
+
+    tb = exc.__traceback__
+    while tb is not None:
+        client = tb.tb_frame.f_locals.get("self")
+        if isinstance(client, Client):
+            with contextlib.suppress(Exception):    # what is left of it is not ours to report
+                client.close(timeout=1)
+            return
+        tb = tb.tb_next
 
 
 def _run_distributed(task, todo, task_kwargs, scheduler, n_workers, finish):
@@ -412,6 +433,7 @@ def _submit_all(client, task, todo, task_kwargs, finish):
         try:
             ds = fut.result()
         except Exception as exc:
+            reraise_interrupt(exc)
             finish(v, k, error=f"{type(exc).__name__}: {exc}")
         else:
             finish(v, k, ds)

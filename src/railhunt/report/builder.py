@@ -22,6 +22,7 @@ import numpy as np
 
 from railhunt.report.page import (ReportResult, Section, _fmt, _html, _md_figure, _md_table, _ranges, _speed_ranges,
                                   provenance, safety_text)
+from railhunt.errors import reraise_interrupt
 from railhunt.report.sections import SECTIONS, report_sections
 from railhunt.text import body_name as body_words
 from railhunt.text import kmh, plain, speed_g, speed_pm
@@ -132,6 +133,7 @@ class Builder:
         try:
             fn(s)
         except Exception as exc:    # one failed analysis must not lose the others
+            reraise_interrupt(exc)  # but a Ctrl-C stops the report
             s.error = f"{type(exc).__name__}: {exc}"
             s.text.append("This analysis failed: `" + s.error + "`.")
             s.text.append("<pre>" + html.escape(traceback.format_exc(limit=4)) + "</pre>")

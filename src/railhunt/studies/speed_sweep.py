@@ -161,7 +161,9 @@ class LimitCycleResult:
     status, message : str
         "ok", or "partial" when a run raised (a run that stops is a result, not a failure).
     recomputed : list
-        Speeds computed by this call (the others were loaded from the saved runs).
+        Speeds computed by this call.
+    loaded : list
+        Speeds whose saved runs were loaded (a failed run is in neither list).
     """
 
     dataset: object
@@ -169,6 +171,7 @@ class LimitCycleResult:
     message: str = ""
     recomputed: list = field(default_factory=list)
     vehicle: str = ""
+    loaded: list = field(default_factory=list)
 
     @property
     def speeds(self) -> np.ndarray:
@@ -323,7 +326,8 @@ def limit_cycles(model, speeds, *, duration: float = 25.0, perturb_y: float = 0.
                        n_workers=n_workers, progress=progress, dim="speed", **kw)
         ds = sw.dataset.load()
     status = "ok" if not sw.failed else "partial"
-    res = LimitCycleResult(ds, status=status, recomputed=list(sw.recomputed), vehicle=model.name)
+    res = LimitCycleResult(ds, status=status, recomputed=list(sw.recomputed), vehicle=model.name,
+                           loaded=list(sw.loaded))
     onset = res.onset_speed()
     res.message = (f"{status}: {model.name}, {len(speeds)} speeds; hunting from {speed_text(onset)}"
                    if math.isfinite(onset) else f"{status}: {model.name}, {len(speeds)} speeds; no hunting found")

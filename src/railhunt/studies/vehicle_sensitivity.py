@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from railhunt.errors import reraise_interrupt
+
 #: Low and high factor of a described vehicle's assumed parameter.
 FACTORS = (0.9, 1.1)
 #: The Y25 parameter set's assumptions (values the seed does not give; model notes): (dotted key,
@@ -147,6 +149,7 @@ def sensitivity_study(model, *, quick: bool = False, dt: float | None = None, pr
                 vn = float(H.nonlinear_critical_speed(m, 1.05 * vl, 10.0, step=5.0, tol=0.5, dt=dt,
                                                       linear_speed=vl).critical_speed)
         except Exception as exc:        # a variant the schema refuses is reported, not fatal
+            reraise_interrupt(exc)
             res.failed[label] = f"{type(exc).__name__}: {exc}"
             vl = vn = math.nan
         res.labels.append(label)

@@ -12,6 +12,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+from railhunt.errors import reraise_interrupt
+
 #: The runs of :func:`warm_up`: label → keywords of :func:`railhunt.studies.simulate.simulate_vehicle`
 #: on the Y25. The automatic scheme (RK4, dry friction solved at the end of each step) is
 #: ``railhunt simulate``'s default; rk4 on the whole right-hand side and dopri5 compile integrators
@@ -83,6 +85,7 @@ def warm_up(progress=None) -> WarmUpResult:
         try:
             status, message = run()
         except Exception as exc:        # one failed run leaves the others' caches filled
+            reraise_interrupt(exc)
             status, message = "failed", f"{type(exc).__name__}: {exc}"
         res.steps.append(WarmUpStep(label, status, message, time.perf_counter() - t0))
     failed = [s.label for s in res.steps if s.status != "ok"]
