@@ -85,7 +85,9 @@ def test_assess_command_writes_its_files(capsys, tmp_path):
                                "--length", "120", "--speeds", "72,90", "--unit", "km/h", "--scheduler", "serial",
                                "--out", out)
     assert code == 0, stderr
-    assert "railhunt assess:" in stdout and "wheelset1" in stdout
+    # stdout not a terminal: the results only, no progress label (the bar is on a terminal's stderr)
+    assert stdout.startswith("railhunt assess:") and "wheelset1" in stdout
+    assert "assess 2 speeds" not in stdout and stderr == ""
     ds = xr.load_dataset(out / "assessment.nc")
     np.testing.assert_allclose(ds["speed"].values, [20.0, 25.0])
     assert list(ds["bogie"].values) == ["wheelset1", "wheelset2"]

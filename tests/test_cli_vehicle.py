@@ -171,6 +171,31 @@ def test_sweep_a_described_vehicle_as_the_y25(capsys, tmp_path):
     assert code in (0, None) and "(0 computed, 2 loaded)" in out, err
 
 
+def test_a_failed_run_of_the_sweep_is_neither_computed_nor_loaded(capsys, tmp_path, monkeypatch):
+    import functools
+
+    from railhunt.studies import speed_sweep
+
+    task = speed_sweep.run_summary_task
+
+    @functools.wraps(task)
+    def fails_at_60(speed, **kwargs):
+        if speed == 60.0:
+            raise RuntimeError("no static equilibrium")
+        return task(speed, **kwargs)
+
+    two_axle = Path(__file__).resolve().parent / "data" / "vehicles" / "two_axle.toml"
+    args = ("sweep", "--vehicle", two_axle, "--speeds", "30,60", "--duration", "1", "--scheduler", "serial",
+            "--out", tmp_path)
+    monkeypatch.setattr(speed_sweep, "run_summary_task", fails_at_60)
+    code, out, err = cli(capsys, *args)
+    assert code == 1, err
+    assert "1 failed: 60 m/s: RuntimeError: no static equilibrium (1 computed, 0 loaded)" in out
+    monkeypatch.setattr(speed_sweep, "run_summary_task", task)
+    code, out, err = cli(capsys, *args)
+    assert code in (0, None) and "(1 computed, 1 loaded)" in out, err
+
+
 def test_read_toml_names_the_file_and_the_problem(tmp_path):
     from railhunt.errors import RailhuntInputError, read_toml
 

@@ -494,6 +494,24 @@ def test_captions_name_the_papers_figures_on_the_papers_wagon_only(y25, two_axle
     assert b.paper("Fig. 14") == ""
 
 
+def test_a_ctrl_c_in_a_section_stops_the_report_and_an_error_does_not():
+    b = builder.Builder.__new__(builder.Builder)
+    b.progress, b.store, b.sections = (lambda label: None), {}, []
+
+    def failed(section):
+        raise ValueError("no cycle found")
+
+    def interrupted(section):       # a Ctrl-C inside a compiled call, as numba hands it on
+        raise SystemError("CPUDispatcher(<function rk4_hooked>) returned a result with an exception set") \
+            from KeyboardInterrupt()
+
+    b.step("chaos", failed)
+    assert [s.error for s in b.sections] == ["ValueError: no cycle found"]
+    with pytest.raises(KeyboardInterrupt):
+        b.step("kclear", interrupted)
+    assert len(b.sections) == 1             # the interrupted section is not reported as failed
+
+
 def test_reference_of_a_description_is_checked(tmp_path):
     """``[vehicle] reference`` names the published model a description reproduces: "seed" for the
     built-in Y25, nothing for a user's file; another value is a one-line error."""

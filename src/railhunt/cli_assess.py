@@ -93,6 +93,7 @@ def assess_command(
     """EN 14363 running stability and safety over an irregular track, per speed and per bogie:
     ΣY rms and bogie-frame acceleration rms (stability), (Y/Q) 2 m, |ΣY| 2 m and ΔQ/Q0, each against
     its limit, with pass or fail."""
+    from railhunt.cli import _sweep_progress
     from railhunt.cli_vehicle import _settings
 
     if psd is not None and track is not None:
@@ -129,13 +130,9 @@ def assess_command(
     out = _out_dir(out)
     with contextlib.ExitStack() as stack:
         sched = _scheduler(stack, scheduler, connect_timeout, workers)
-        with typer.progressbar(length=len(v), label=f"assess {len(v)} speeds") as bar:
-            state = {"done": 0}
-
-            def progress(done, total):
-                bar.update(done - state["done"])
-                state["done"] = done
-
+        # the bar of the other sweeps: on stderr, and only on a terminal, so stdout is the results
+        bar, progress = _sweep_progress(f"assess {len(v)} speeds")
+        with bar:
             res = assess(vehicle or "y25_empty", v, spec, parameters=_settings(settings) or None, dt=dt, f0=f0,
                          scheduler=sched, n_workers=workers, out_dir=out / "runs", progress=progress,
                          check_step=check_step)
