@@ -84,7 +84,7 @@ def test_cooperrider_critical_speeds(capsys, tmp_path):
     code, out, err = cli(capsys, "critical-speed", "--vehicle", "cooperrider", "--quick", "--out", tmp_path)
     assert code in (0, None), err
     s = json.loads((tmp_path / "critical_speed.json").read_text())
-    assert s["linear_mode"].startswith("wheelset")
+    assert s["linear_mode"].endswith(("_y", "_yaw"))           # lateral or yaw: not the undamped frame pitch
     assert 2.0 < s["linear_frequency_hz"] < 10.0
     assert 20.0 < s["nonlinear_critical_speed_m_s"] < s["linear_critical_speed_m_s"]
     # a status and message, and the Y25's critical_speed.json keys for the same quantities
@@ -138,7 +138,7 @@ def test_cooperrider_report(capsys, tmp_path):
     assert code in (0, None), err
     n = json.loads((tmp_path / "numbers.json").read_text())
     assert n["linear_critical_speed_m_s"] == pytest.approx(109.0, abs=0.5)        # MODEL.md transcription: 109.01
-    assert n["linear_mode"].startswith("wheelset")
+    assert n["linear_mode"].endswith(("_y", "_yaw"))
     assert 45.0 < n["nonlinear_critical_speed_m_s"] < 60.0
     assert set(n["limit_cycles"]) == {"115", "90", "60", "52.5"}
     assert n["limit_cycles"]["90"]["wheelset1_y"] == pytest.approx(6.319e-3, rel=0.01)   # the transcription, BDF

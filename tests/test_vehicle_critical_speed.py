@@ -310,6 +310,7 @@ def test_critical_speeds_announce_each_stage_and_pass_dt_and_tol(monkeypatch):
 
     class Upper:
         speed, uncertainty, jump_speed, status, message = 52.8, 0.1, 53.0, "ok", "ok"
+        n_runs, simulated_s = 3, 60.0
 
         def summary(self):
             return U.SecondSaddleNode.summary(self)

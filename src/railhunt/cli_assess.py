@@ -27,34 +27,6 @@ def _speeds(text: str, unit: str) -> list[float]:
     return [float(v) / 3.6 if unit == "km/h" else float(v) for v in vals]
 
 
-def _positive(option: str, value: float, unit: str) -> float:
-    if not (np.isfinite(value) and value > 0):
-        raise RailhuntInputError(f"{option} must be > 0 [{unit}], got {value:g}")
-    return value
-
-
-def _out_dir(out: Path) -> Path:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RailhuntInputError(f"{out}: cannot create output directory ({exc.strerror})") from None
-    return out
-
-
-def _scheduler(stack, scheduler: Optional[str], connect_timeout: float, workers: Optional[int]):
-    """None (a local cluster), "serial", or a Client connected here before anything runs."""
-    _positive("--connect-timeout", connect_timeout, "s")
-    if workers is not None and workers < 1:
-        raise RailhuntInputError(f"--workers must be at least 1, got {workers}")
-    if scheduler is None or scheduler == "serial":
-        return scheduler
-    from railhunt.dynamics.sweep import connect_scheduler
-
-    client = connect_scheduler(scheduler, timeout=connect_timeout)
-    stack.callback(client.close)
-    return client
-
-
 def assess_command(
     out: Path = typer.Option(..., "--out", help="Output directory: assessment.nc, assessment.csv, plots/, track.csv; "
                                                 "the runs are kept in runs/, a rerun resumes."),
@@ -86,7 +58,8 @@ def assess_command(
     """EN 14363 running stability and safety over an irregular track, per speed and per bogie:
     ΣY rms and bogie-frame acceleration rms (stability), (Y/Q) 2 m, |ΣY| 2 m and ΔQ/Q0, each against
     its limit, with pass or fail."""
-    from railhunt.cli import _sweep_progress
+    # the command line's own checks and parts (cli imports this module to register the command)
+    from railhunt.cli import _out_dir, _positive, _scheduler, _sweep_progress
     from railhunt.cli_vehicle import _settings
 
     if psd is not None and track is not None:

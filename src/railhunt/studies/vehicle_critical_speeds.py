@@ -41,7 +41,8 @@ CRITICAL_SPEED_STAGES = ("linear stability", "nonlinear critical speed", "contin
 #: not run, so that every vehicle's critical_speed.json has the same keys.
 ONSET_KEYS = ("hunting_onset_m_s", "hunting_onset_uncertainty_m_s", "hunting_onset_bracket_m_s",
               "hunting_onset_start", "hunting_onset_runs")
-UPPER_KEYS = ("saddle_node_upper_m_s", "saddle_node_upper_uncertainty_m_s", "saddle_node_upper_jump_m_s")
+UPPER_KEYS = ("saddle_node_upper_m_s", "saddle_node_upper_uncertainty_m_s", "saddle_node_upper_jump_m_s",
+              "saddle_node_upper_runs", "saddle_node_upper_simulated_s")
 
 
 @dataclass
