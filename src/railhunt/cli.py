@@ -386,9 +386,9 @@ def _progress_bar(label: str, total: float):
 
 #: Help of the options shared by the commands that run the wagon.
 _PARAMS_HELP = ("Parameter file (TOML): only the keys to change; the others keep the defaults. The Y25: its parameter "
-                "file in SI units (railhunt params); a described vehicle: one [parameters] table in its description's names and units.")
-_SET_HELP = ("Change one parameter, section.key=value in the parameter file's SI units, e.g. "
-             "primary.impact_stiffness=1e8; repeatable.")
+                "file in SI units (railhunt params); a described vehicle: one [parameters] table in its description's names, values in SI (the description's units converted to SI).")
+_SET_HELP = ("Change one parameter, section.key=value in SI units (a described vehicle: in SI whatever unit its "
+             "file gives), e.g. primary.impact_stiffness=1e8; repeatable.")
 _SCHEDULER_HELP = "Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster over all cores; 'serial': in-process)."
 _TIMEOUT_HELP = "Seconds to wait for the scheduler given by --scheduler [s]."
 
@@ -986,7 +986,7 @@ def _speed_range(text: str):
 def uncertainty_command(
     out: Path = typer.Option(..., "--out", help="Output directory; each sample's run is kept in OUT/runs, a rerun resumes."),
     vehicle: str = typer.Option(..., "--vehicle", help="Vehicle: a built-in name (cooperrider, wickens_wheelset, y25_empty) or a description file (TOML, docs/vehicles.md)."),
-    vary: Optional[list[str]] = typer.Option(None, "--vary", help="KEY=LO:HI: the description's parameter KEY (a name of its [parameters], dotted for nested tables) uniform between LO and HI, in its units (SI, as --set); repeatable."),
+    vary: Optional[list[str]] = typer.Option(None, "--vary", help="KEY=LO:HI: the description's parameter KEY (a name of its [parameters], dotted for nested tables) uniform between LO and HI, in SI (as --set); repeatable."),
     uncertain: Optional[Path] = typer.Option(None, "--uncertain", help="A TOML file of [uncertain.<name>] tables: distribution = \"uniform\" with low, high, or \"normal\" with mean, sd and optional low, high (truncated); optional unit, which must be the description's (docs/uncertainty.md)."),
     qoi: str = typer.Option("linear", "--qoi", help="Quantities of interest, a comma list: linear (critical speed from the eigenvalues; seconds per sample on the Cooperrider car), nonlinear (the large cycle followed down to where it ends; a few times as long), onset (the lowest speed from which the start grows into a cycle, bisected between the two)."),
     start_amplitude: float = typer.Option(5.0, "--start-amplitude", help="The onset's start: every wheelset this far to the left [mm]; make it uncertain with --vary start.amplitude=LO:HI [m]."),
@@ -996,7 +996,7 @@ def uncertainty_command(
     method: str = typer.Option("pce", "--method", help="pce: polynomial chaos on a Sobol' sequence (chaospy); saltelli: Saltelli's design and SALib's indices, beside the polynomial chaos fitted on the same runs."),
     order: int = typer.Option(4, "--order", help="Largest order of the polynomial chaos (lower where the runs are too few: 2 per term)."),
     speeds: str = typer.Option("10:250", "--speeds", help="LO:HI [m/s]: the range searched for the linear critical speed; the nonlinear one is followed down to LO."),
-    settings: Optional[list[str]] = typer.Option(None, "--set", help="Fix another parameter of the description, key=value in its units; repeatable."),
+    settings: Optional[list[str]] = typer.Option(None, "--set", help="Fix another parameter of the description, key=value in SI; repeatable."),
     dt: Optional[float] = typer.Option(None, "--dt", help="Fixed step of the nonlinear critical speed's and the onset's runs [s] (default: automatic, sized and checked by step doubling)."),
     warm_start: bool = typer.Option(False, "--warm-start/--cold-start", help="Start every sample's nonlinear critical speed and onset from the nominal sample's (computed first, cold): its cycles continued into the sample, the onset bisected from a bracket about the nominal's, each checked and widened, cold where not accepted (docs/uncertainty.md)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help=_SCHEDULER_HELP),

@@ -36,8 +36,8 @@ def _settings(settings) -> dict:
 
 def _parameter_file(params, path) -> dict:
     """The ``[parameters]`` table of a ``--params`` file for a described vehicle: the names of its
-    description's ``[parameters]`` (nested tables as there), in the description's units; checked
-    against the description like ``--set``."""
+    description's ``[parameters]`` (nested tables as there), bare values in SI (the description's
+    values are converted to SI from their units); checked against the description like ``--set``."""
     if params is None:
         return {}
     from pathlib import Path
@@ -49,7 +49,7 @@ def _parameter_file(params, path) -> dict:
     other = sorted(k for k in data if k != "parameters")
     if other or not isinstance(data.get("parameters"), dict):
         raise RailhuntInputError(f"--params: {f.name} must hold one [parameters] table (names of {path.name}'s "
-                                 f"[parameters], in its units)" + (f", not {', '.join(other)}" if other else ""))
+                                 f"[parameters], values in SI)" + (f", not {', '.join(other)}" if other else ""))
     return data["parameters"]
 
 
@@ -60,8 +60,8 @@ def load_model(vehicle, settings=None, params=None, contact=None):
     A description on the Y25's parameter schema (``[vehicle] parameters = "y25"``) takes a Y25
     parameter file (``--params``), its keys by ``--set`` and ``--contact rigid|elastic``, validated
     as the schema validates them; any other description takes a ``--params`` file of its own
-    ``[parameters]`` (a ``[parameters]`` table with the description's names and units) and ``--set``
-    on them, ``--set`` over the file.
+    ``[parameters]`` (a ``[parameters]`` table with the description's names, values in SI) and
+    ``--set`` on them (in SI), ``--set`` over the file.
     """
     from railhunt.track.flexible import flexible_track_settings
 

@@ -611,7 +611,7 @@ def uncertainty_study(vehicle, inputs, *, qois=("linear",), samples: int = 64, m
         A built-in vehicle or a description file.
     inputs : sequence of Uncertain
         The uncertain parameters (names of the description's ``[parameters]``, dotted for
-        nested tables; values in its units).
+        nested tables; values in SI).
     qois : sequence of str
         Quantities of interest (:data:`QOIS`): "linear", "nonlinear", "onset" (the onset's start:
         ``options.onset_amplitude``, or the pseudo-parameter :data:`START_AMPLITUDE` among ``inputs``).

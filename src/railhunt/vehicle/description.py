@@ -22,6 +22,7 @@ from importlib import resources
 from pathlib import Path
 
 from railhunt.errors import RailhuntInputError, read_toml
+from railhunt.vehicle.units import to_si
 
 AXES = ("x", "y", "z")
 COORDINATES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -136,7 +137,7 @@ class VehicleDescription:
     bodies: list = field(default_factory=list)
     wheelsets: list = field(default_factory=list)
     elements: list = field(default_factory=list)
-    units: dict = field(default_factory=dict)        # dotted parameter → unit
+    units: dict = field(default_factory=dict)        # dotted parameter → its SI unit ("-": none)
     sources: dict = field(default_factory=dict)      # dotted parameter → source
     base: Path = None                                 # folder for relative file names
     report_speeds: tuple = ()                         # speeds of the report's limit-cycle table [m/s]
@@ -284,7 +285,8 @@ def _check_keys(item: dict, allowed: set, where: str):
 
 
 def _parameter_values(tree: dict, kind: str, source: str):
-    """Nested [parameters] → (nested values, units, sources)."""
+    """Nested [parameters] → (nested values [SI], their SI units, sources): a described
+    parameter's value is converted from its ``unit`` to coherent SI (:func:`railhunt.vehicle.units.to_si`)."""
     values, units, sources = {}, {}, {}
 
     def walk(node, out, prefix):
@@ -300,8 +302,8 @@ def _parameter_values(tree: dict, kind: str, source: str):
                 v = value["value"]
                 if isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isfinite(v):
                     raise RailhuntInputError(f"{source}: parameter '{dotted}' must be finite")
-                out[key] = v
-                units[dotted] = value["unit"]
+                # the model computes in coherent SI: a value given in mm, t or kN/m is converted
+                out[key], units[dotted] = to_si(v, value["unit"], f"{source}: parameter '{dotted}'")
                 sources[dotted] = value["source"]
             elif isinstance(value, dict):
                 out[key] = {}
