@@ -180,6 +180,8 @@ def test_cooperrider_and_y25_keep_their_steps():
         r = H.run(wagon, v, 1.0)
         assert r.step.checked, r.step.note()
         assert r.dt >= static_rule(wagon, v, H._step_safety(wagon)), r.step.note()
+        if r.status != "ok":    # rigid contact at 40 m/s: a wheel unloads at 0.27 s, at h as at h/2
+            assert math.isfinite(r.step.until) and "where both stop by the same event" in r.step.note()
     r = simulate_vehicle(WagonModel(), 40.0, 3.0)
     assert r.step_shown and r.dt <= 2.5e-4 * (1 + 1e-12), (r.dt, r.options)
 
@@ -205,6 +207,101 @@ def test_the_low_speed_step_is_set_by_the_wheelsets_spin(vehicle):
         assert ratio == pytest.approx(ws.inertia[1] / (ws.mass * ws.position[2]), rel=0.01)
     # the step follows: the sized candidate is within RK4's real-axis limit 2.785/|λ| (× the safety)
     assert H.auto_step(model, 2.0) <= H._step_safety(model) * rk4_stable_step(rho[2.0]) * (1 + 1e-12)
+
+
+def test_a_pair_of_runs_that_stopped_does_not_agree():
+    """Two runs that both stopped early (non-finite within the first samples) can hold the same
+    samples: that is not agreement. The check halves past them, and agrees where the runs reach the
+    end; when no pair does, the step's accuracy is not shown and the reason says why."""
+    def unstable_above(limit):
+        def segment(h):
+            y = np.full((10, 1), 1e-3 * (1 + 0.01 * (h / 1e-3) ** 4))
+            if h > limit:       # diverged at its first samples: what is left looks alike at h and h/2
+                return h, np.full((2, 1), 5e-3), "non-finite state at t = 0.0002 s"
+            return h, y, ""
+        return segment
+
+    h, ok, d, tried, why, run = S.doubling_check(unstable_above(6e-4), 4e-3, window=0.5)
+    assert ok and h == 5e-4 and run == h and d <= S.CHECK_TOLERANCE
+    assert [t for t, _ in tried] == [4e-3, 2e-3, 1e-3, 5e-4] and all(math.isinf(e) for _, e in tried[:3])
+
+    h, ok, d, tried, why, run = S.doubling_check(unstable_above(1e-5), 4e-3, window=0.5)
+    assert not ok and math.isinf(d) and len(tried) == S.MAX_HALVINGS + 1 and h == 5e-4
+    assert "stopped before the end of its 0.5 s (non-finite state" in why
+    choice = S.StepChoice(dt=h, rule="automatic", limit=4e-3, rho=1e3, stiffest="static", checked=ok,
+                          difference=d, window=0.5, tried=tried, why=why)
+    assert choice.unshown and "agree" not in choice.note() and "accuracy is not shown" in choice.note()
+
+    # the same physical event (the model's check code 202: a wheel unloads) at h and h/2 in the same
+    # output sample: the motions up to it are compared; a different event, or one at h only, is not
+    def event_at(codes):
+        def segment(h):
+            y = np.full((6, 1), 1e-3 * (1 + 0.01 * (h / 1e-3) ** 4))
+            code = codes(h)
+            return h, y, (S.Stop("stopped: wheelset2 left wheel unloaded", code) if code else None)
+        return segment
+
+    h, ok, d, tried, why, run = S.doubling_check(event_at(lambda h: 202), 1e-3, window=0.5)
+    assert ok and h == 1e-3 and d <= S.CHECK_TOLERANCE
+    h, ok, d, tried, why, run = S.doubling_check(event_at(lambda h: 202 if h > 6e-4 else 203), 1e-3, window=0.5)
+    assert ok and h == 5e-4 and math.isinf(tried[0][1])
+    h, ok, d, tried, why, run = S.doubling_check(event_at(lambda h: 202 if h > 6e-4 else 0), 1e-3, window=0.5)
+    assert ok and h == 5e-4 and math.isinf(tried[0][1])
+
+
+def test_the_check_does_not_take_stopped_runs_for_agreeing_ones(wagon):
+    """On the two-axle wagon at 40 m/s (RK4's limit 0.56 ms at its perturbed start) from a candidate
+    of 5 ms: the runs at 5 and 2.5 ms leave the contact table within the window; one halving allowed,
+    the step is not shown; three, the check gets past them to runs that reach the end."""
+    x0 = wagon.static_equilibrium(speed=40.0)
+    for w in wagon.description.wheelsets:
+        x0[wagon.index(f"{w.name}_y")] += 5e-3
+    choice, head = H.choose_step(wagon, 40.0, x0, 2.0, candidate=5e-3, max_halvings=1)
+    assert [h for h, _ in choice.tried] == [5e-3, 2.5e-3] and all(math.isinf(d) for _, d in choice.tried)
+    assert not choice.checked and choice.unshown and head.status != "ok"
+    assert "stopped before the end" in choice.note() and "accuracy is not shown" in choice.note()
+    choice, head = H.choose_step(wagon, 40.0, x0, 2.0, candidate=5e-3)
+    assert math.isinf(choice.tried[0][1]) and math.isfinite(choice.tried[-1][1])
+    assert choice.dt < 2.5e-3 and head.status == "ok"
+
+
+def _too_stiff(tmp_path):
+    """The two-axle wagon with an absurd vertical primary stiffness in SI (1e15 N/m per box): RK4's
+    limit at rest is about 1e-6 s, below the smallest automatic step."""
+    text = TWO_AXLE.read_text(encoding="utf-8")
+    old = 'k_vertical = { value = 1.0e6, unit = "N/m"'
+    assert old in text
+    f = tmp_path / "stiff.toml"
+    f.write_text(text.replace(old, 'k_vertical = { value = 1.0e15, unit = "N/m"'), encoding="utf-8")
+    return f
+
+
+def test_a_vehicle_too_stiff_for_the_automatic_step_is_refused(tmp_path):
+    """Not run at 5e-6 s above RK4's limit (where it diverges, and its check at h/2 with it): a
+    one-line input error with the stiffest state, its |λ|, the limit and what to check."""
+    from railhunt.errors import RailhuntInputError
+
+    model = VehicleModel(_too_stiff(tmp_path))
+    stable, rho, where = S.stable_limit(model, 30.0, S.sizing_states(model, model.static_equilibrium(speed=30.0)))
+    assert stable < H.NICE_STEPS[-1]
+    with pytest.raises(RailhuntInputError) as err:
+        H.run(model, 30.0, 0.5)
+    text = str(err.value)
+    assert "\n" not in text and text.startswith(str(tmp_path / "stiff.toml"))
+    assert f"|λ| {rho:.4g} 1/s at the {where} state" in text and f"limit {stable:.3g} s" in text
+    assert "mostly in wheelset" in text and "units" in text and "--dt" in text
+    # a given step is the caller's: it is not refused
+    r = H.run(model, 30.0, 0.005, dt=1e-6)
+    assert r.step.rule == "given" and r.t[-1] > 0
+
+
+@pytest.mark.parametrize("command", [["simulate", "--speed", "30", "--duration", "1", "--no-plots"],
+                                     ["sweep", "--speeds", "20,30", "--duration", "1", "--scheduler", "serial"],
+                                     ["critical-speed", "--quick"]])
+def test_the_commands_refuse_a_vehicle_too_stiff_for_the_automatic_step(capsys, tmp_path, command):
+    f = _too_stiff(tmp_path)
+    refused(capsys, *command, "--vehicle", f, "--out", tmp_path / "o",
+            words=[str(f), "too stiff for the automatic step", "1/s at the", "--dt"])
 
 
 # --- the command line ---------------------------------------------------------------------------------

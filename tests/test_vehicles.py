@@ -154,6 +154,33 @@ def test_no_static_equilibrium_names_the_state_its_unit_and_the_cause():
     assert "m/s²" in text and "nothing carries the weight of carbody, frame1, frame2" in text
 
 
+@pytest.mark.parametrize("old, new, words", [
+    # 460 mm and 1435 mm written as m
+    ('wheel_radius = { value = 0.46,', 'wheel_radius = { value = 460.0,', ["not above its rail", "wheel_radius = 460 m"]),
+    ('gauge = { value = 1.435,', 'gauge = { value = 1435.0,', ["does not fit gauge", "gauge = 1435 m"]),
+])
+def test_a_contact_geometry_that_fails_names_the_file_and_the_contact(capsys, tmp_path, old, new, words):
+    """A wheel radius or gauge 1000 × too large fails deep in the profiles' geometry: the error
+    names the description file, the contact and its wheelsets, and the geometry to check; the
+    command prints it in one line and exits with 2."""
+    from test_cli_wagon import refused
+
+    text = (REPO / "tests" / "data" / "vehicles" / "two_axle.toml").read_text(encoding="utf-8")
+    assert old in text
+    f = tmp_path / "wagon.toml"
+    f.write_text(text.replace(old, new), encoding="utf-8")
+    with pytest.raises(RailhuntInputError) as err:
+        VehicleModel(f)
+    message = str(err.value)
+    assert "\n" not in message
+    assert message.startswith(f"{f}: contact 's1002_uic60' (wheelsets wheelset1, wheelset2): "), message
+    for w in words + ["check these values and their units"]:
+        assert w in message, message
+    line = refused(capsys, "simulate", "--vehicle", f, "--speed", 30, "--duration", 1, "--no-plots",
+                   "--out", tmp_path / "o")
+    assert line == f"railhunt: error: {message}"
+
+
 @pytest.mark.parametrize("vehicle", ["cooperrider", "tests/data/vehicles/two_axle.toml", "y25_empty"])
 def test_the_equilibrium_from_another_speeds_is_an_equilibrium(vehicle):
     """static_equilibrium(start=) (the eigenvalue scans' one start): the state it returns is an

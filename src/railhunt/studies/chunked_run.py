@@ -102,7 +102,7 @@ def _choice_from_dict(d: dict) -> S.StepChoice:
     return S.StepChoice(dt=d["dt_s"], rule=d["rule"], limit=d["limit_s"], rho=d["rho_per_s"],
                         stiffest=d["stiffest_state"], checked=d["checked"], difference=d["difference"],
                         tolerance=d["tolerance"], window=d["window_s"], tried=[tuple(p) for p in d["tried"]],
-                        why=d.get("why", ""))
+                        why=d.get("why", ""), until=math.nan if d.get("until_s") is None else d["until_s"])
 
 
 def _fixed_segment(model, args, x, t0: float, t1: float, h: float, output_interval: float, split: bool,

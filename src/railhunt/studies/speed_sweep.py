@@ -314,6 +314,13 @@ def limit_cycles(model, speeds, *, duration: float = 25.0, perturb_y: float = 0.
     if not (math.isfinite(perturb_y) and abs(perturb_y) < lim):
         raise RailhuntInputError(f"the perturbation must be smaller than {1e3 * lim:g} mm in size (the contact table's "
                                  f"half range), got {1e3 * perturb_y:g} mm")
+    if dt is None:
+        # a vehicle too stiff for the automatic step is refused here, in one line, rather than by
+        # every worker's run (RK4's limit is lowest at the ends of the range: creep damping ∝ 1/V)
+        from railhunt.studies.vehicle_hunting import auto_step
+
+        for v in sorted({min(speeds), max(speeds)}):
+            auto_step(model, v)
     kw = dict(recipe=model_recipe(model), digest=model.digest(), duration=float(duration),
               perturb_y=float(perturb_y), last=WINDOW, summary_version=SUMMARY_VERSION)
     if dt is not None:

@@ -7,13 +7,16 @@ RK4's stability limit 2.785/|λ|max (:func:`railhunt.solver.rk4_stable_step`). S
 accuracy: a run through flange impacts, or from a violent start (a state given with a wheelset
 moved without its lift and roll, one wheel pressed into its rail at forty times its load), is
 stiffer, for a short time, than any of these states. So the sized step is only the first candidate.
+A limit below the smallest automatic step is refused with an input error
+(:func:`railhunt.studies.vehicle_hunting.auto_step`): no step the check could try would be stable.
 
 Check (:func:`doubling_check`): the first :data:`CHECK_WINDOW` seconds are run at the candidate h and
 at h/2; the largest lateral excursion of every body, over the window and over its second half,
 must agree within :data:`CHECK_TOLERANCE` (relative to :data:`CHECK_FLOOR` at least). Otherwise h
 is halved (up to :data:`MAX_HALVINGS` times) while halving still brings the difference down; the
 last step tried is kept when they never agree, and its :class:`StepChoice` says that its accuracy
-is not shown.
+is not shown. A pair of which either run stopped before the end of the window (non-finite, the
+model's check) does not agree: the step is halved.
 RK4's error at h is about 16/15 of the h − h/2 difference, so the accepted step's error on these
 excursions is about the tolerance.
 """
@@ -76,6 +79,9 @@ class StepChoice:
         Every step the check ran against its half.
     why : str
         Why the check did not show the step's accuracy ("" when it did).
+    until : float
+        Where the runs at ``dt`` and ``dt``/2 both stopped by the same event of the model's check
+        inside the window, so that they agree up to there [s] (NaN: they reached its end).
     """
 
     dt: float
@@ -89,6 +95,7 @@ class StepChoice:
     window: float = 0.0
     tried: list = field(default_factory=list)
     why: str = ""
+    until: float = math.nan
 
     @classmethod
     def given(cls, dt: float) -> "StepChoice":
@@ -111,14 +118,17 @@ class StepChoice:
             return f"dt {self.dt:g} s given (not checked)"
         head = (f"dt {self.dt:g} s automatic (sized {self.limit:.3g} s at |λ| {self.rho:.4g} 1/s, {self.stiffest} state)")
         if self.checked:
+            span = (f"{self.window:g} s" if not math.isfinite(self.until) else
+                    f"{self.until:g} s, where both stop by the same event of the model's check")
             return (f"{head}; dt and dt/2 agree within {100 * self.difference:.2f} % over the first "
-                    f"{self.window:g} s (tolerance {100 * self.tolerance:g} %)")
+                    f"{span} (tolerance {100 * self.tolerance:g} %)")
         return f"{head}; the step's accuracy is not shown: {self.why}"
 
     def to_dict(self) -> dict:
         return {"dt_s": self.dt, "rule": self.rule, "limit_s": self.limit, "rho_per_s": self.rho,
                 "stiffest_state": self.stiffest, "checked": self.checked, "difference": self.difference,
-                "tolerance": self.tolerance, "window_s": self.window, "tried": [list(p) for p in self.tried],
+                "tolerance": self.tolerance, "window_s": self.window,
+                "until_s": None if not math.isfinite(self.until) else self.until, "why": self.why, "tried": [list(p) for p in self.tried],
                 "note": self.note()}
 
 
@@ -213,6 +223,23 @@ def stable_limit(model, speed: float, states: dict, *, friction: bool = False) -
 
 
 # --- the check ----------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Stop:
+    """Why a run of the check ended before the end of its window.
+
+    Attributes
+    ----------
+    message : str
+        One line (the integration's message).
+    event : int
+        The model's check code of a physical event (a wheel unloaded, a wheelset beyond its
+        table); 0 for a numerical failure (non-finite state, step too small).
+    """
+
+    message: str
+    event: int = 0
+
+
 def excursion_difference(a: np.ndarray, b: np.ndarray, floor: float = CHECK_FLOOR) -> float:
     """Largest relative difference of the lateral excursions of two runs over the same samples [-].
 
@@ -239,8 +266,13 @@ def doubling_check(segment, h0: float, *, window: float, tolerance: float = CHEC
     Parameters
     ----------
     segment : callable
-        ``segment(h)`` → (run, lateral): the run over the window at step h [s] (any object, handed
-        back for reuse) and its bodies' lateral coordinates (n, n_bodies) [m] at fixed sample times.
+        ``segment(h)`` → (run, lateral) or (run, lateral, stop): the run over the window at step h
+        [s] (any object, handed back for reuse), its bodies' lateral coordinates (n, n_bodies) [m]
+        at fixed sample times, and why it ended before the end of the window: a :class:`Stop`, a
+        message (a numerical failure), or None/"" (it reached the end). A pair of which either run
+        ended early does not agree, whatever its samples — unless both ended by the same event of
+        the model's check in the same output sample (then their motions up to it are compared):
+        the step is halved, and if no pair agrees the step's accuracy is not shown.
     h0 : float
         Candidate step [s].
     window : float
@@ -259,8 +291,31 @@ def doubling_check(segment, h0: float, *, window: float, tolerance: float = CHEC
             runs[h] = segment(h)
         return runs[h]
 
+    def stop(h):
+        out = get(h)
+        end = out[2] if len(out) > 2 else None
+        return Stop(end) if isinstance(end, str) and end else (end or None)
+
     h, tried, why = h0, [], ""
     for k in range(max_halvings + 1):
+        stopped = [(x, stop(x)) for x in (h, 0.5 * h) if stop(x) is not None]
+        a, b = stop(h), stop(0.5 * h)
+        # the same physical event (a wheel unloads) at h and h/2, within the same output sample:
+        # their motions up to it are compared as any others
+        same_event = (a is not None and b is not None and a.event != 0 and a.event == b.event
+                      and get(h)[1].shape == get(0.5 * h)[1].shape)
+        if stopped and not same_event:
+            # a numerical failure, or an event at one step only: nothing is shown (two runs that
+            # both diverged can hold the same few samples), and a smaller step may well reach the end
+            d = math.inf
+            tried.append((h, d))
+            at, end = stopped[0]
+            why = (f"the check's run at {at:g} s stopped before the end of its {window:g} s ({end.message}) "
+                   f"after {len(tried) - 1} halving(s)")
+            if k == max_halvings or 0.25 * h < min_step:
+                return h, False, d, tried, why, get(h)[0]
+            h *= 0.5
+            continue
         d = excursion_difference(get(h)[1], get(0.5 * h)[1])
         tried.append((h, d))
         if d <= tolerance:

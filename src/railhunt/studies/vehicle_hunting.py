@@ -117,11 +117,33 @@ def _step_safety(model: VehicleModel) -> float:
 
 
 def _sized_step(model: VehicleModel, speed: float, start=None) -> tuple[float, float, float, str]:
-    """(candidate [s], sized limit [s], |λ|max [1/s], stiffest state) of :func:`auto_step`."""
+    """(candidate [s], sized limit [s], |λ|max [1/s], stiffest state) of :func:`auto_step`.
+
+    Raises
+    ------
+    RailhuntInputError
+        RK4's stability limit at the stiffest state is below the smallest of :data:`NICE_STEPS`:
+        a run at that step would diverge, and so would its check at h/2. (Between the limit and
+        the limit × the safety the smallest step is used, stable, and the check decides.)
+    """
     states = S.sizing_states(model, model.static_equilibrium(speed=speed), start)
-    limit, rho, where = S.stable_limit(model, speed, states)
-    limit *= _step_safety(model)
+    stable, rho, where = S.stable_limit(model, speed, states)
+    limit = stable * _step_safety(model)
+    if not stable >= NICE_STEPS[-1]:
+        raise RailhuntInputError(stiff_message(model, speed, states[where], where, rho, stable, limit))
     return next((h for h in NICE_STEPS if h <= limit), NICE_STEPS[-1]), limit, rho, where
+
+
+def stiff_message(model: VehicleModel, speed: float, x, where: str, rho: float, stable: float, limit: float) -> str:
+    """One line: the vehicle is too stiff for the automatic step at ``speed`` [m/s]: the sizing state
+    ``where`` (``x``), its |λ| ``rho`` [1/s] and the state that moves most in that mode, RK4's limit
+    ``stable`` [s] and the step within the safety ``limit`` [s]. Most often a description in wrong
+    units (a length written in mm as m makes a stiffness's moment a million times larger)."""
+    _, _, state = S.stiffest_mode(model, x, speed)
+    return (f"{model.description.source}: too stiff for the automatic step at {speed_text(speed)}: "
+            f"|λ| {rho:.4g} 1/s at the {where} state (its mode mostly in {state}) gives RK4's stability "
+            f"limit {stable:.3g} s, below the smallest automatic step {NICE_STEPS[-1]:g} s; check the units "
+            f"and values of the description's parameters, or give --dt (at most {limit:.3g} s)")
 
 
 def auto_step(model: VehicleModel, speed: float, start=None) -> float:
@@ -191,12 +213,16 @@ def choose_step(model: VehicleModel, speed: float, x0, duration: float, *, outpu
 
     def segment(h):
         r = _segment(model, speed, x0, 0.0, window, h, output_interval)
-        return r, r.x[:, lat]
+        if r.status == "ok":
+            return r, r.x[:, lat], None
+        # the model's check stops a run at a physical event (positive code); anything else failed
+        return r, r.x[:, lat], S.Stop(r.message, r.status_code if r.status == "stopped" and r.status_code > 0 else 0)
 
     h, ok, d, tried, why, head = S.doubling_check(segment, h0, window=window, tolerance=tolerance,
                                                    max_halvings=max_halvings)
+    until = float(head.t[-1]) if ok and head.status != "ok" else math.nan
     choice = S.StepChoice(dt=h, rule="automatic", limit=limit, rho=rho, stiffest=where, checked=ok, difference=d,
-                          tolerance=tolerance, window=window, tried=tried, why=why)
+                          tolerance=tolerance, window=window, tried=tried, why=why, until=until)
     return choice, head
 
 

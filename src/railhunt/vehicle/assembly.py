@@ -119,9 +119,30 @@ def _kernel_tables(desc: VehicleDescription, cache: bool):
         if key in out:
             continue
         spec = next(c for c in desc.contacts if c.name == ws.contact)
-        out[key] = contact_kernel_table(spec, ws.formulation, desc, total * desc.gravity / (2 * len(desc.wheelsets)),
-                                        cache=cache)
+        try:
+            out[key] = contact_kernel_table(spec, ws.formulation, desc,
+                                            total * desc.gravity / (2 * len(desc.wheelsets)), cache=cache)
+        except RailhuntInputError as exc:
+            raise RailhuntInputError(_contact_error(desc, spec, str(exc))) from None
     return out
+
+
+#: Keys of a contact whose values place the wheels on their rails [m] (named in its errors).
+_GEOMETRY_KEYS = ("wheel_radius", "gauge", "tape_circle_distance", "half_gauge", "y_max", "dy")
+
+
+def _contact_error(desc: VehicleDescription, spec, message: str) -> str:
+    """``message`` of a contact table that cannot be built, with the description file, the contact,
+    the wheelsets on it and its geometry (a wheel radius or gauge in mm written as m fails here,
+    in the profiles' geometry, far from the parameter). A message that names the file already is
+    kept as it is."""
+    if message.startswith(str(desc.source)):
+        return message
+    users = ", ".join(w.name for w in desc.wheelsets if w.contact == spec.name)
+    geometry = ", ".join(f"{k} = {spec.values[k]:g} m" for k in _GEOMETRY_KEYS
+                         if isinstance(spec.values.get(k), (int, float)))
+    return (f"{desc.source}: contact {spec.name!r} (wheelsets {users}): {message}"
+            + (f"; its geometry: {geometry} (check these values and their units)" if geometry else ""))
 
 
 def _block_maps(desc: VehicleDescription):
