@@ -242,7 +242,7 @@ def test_a_pair_of_runs_that_stopped_does_not_agree():
         return segment
 
     h, ok, d, tried, why, run = S.doubling_check(event_at(lambda h: 202), 1e-3, window=0.5)
-    assert ok and h == 1e-3 and d <= S.CHECK_TOLERANCE
+    assert ok and h == 5e-4 and d <= S.CHECK_TOLERANCE and 0.005 < tried[0][1] < 0.01   # compared, 0.9 % apart
     h, ok, d, tried, why, run = S.doubling_check(event_at(lambda h: 202 if h > 6e-4 else 203), 1e-3, window=0.5)
     assert ok and h == 5e-4 and math.isinf(tried[0][1])
     h, ok, d, tried, why, run = S.doubling_check(event_at(lambda h: 202 if h > 6e-4 else 0), 1e-3, window=0.5)
