@@ -11,7 +11,7 @@ import pytest
 
 from railhunt.errors import RailhuntInputError
 from railhunt.vehicle.description import load_description
-from railhunt.vehicle.units import to_si
+from railhunt.vehicle.units import KNOWN_SI, pint_si_unit, to_si
 from test_cli_wagon import refused
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,6 +38,12 @@ def test_a_unit_that_is_not_si_is_converted(value, unit, si, si_unit):
                                   "N m/rad", "rad", "N/rad"])
 def test_an_si_unit_keeps_its_value_and_its_spelling(unit):
     assert to_si(1.2345, unit, "f.toml: parameter 'p'") == (1.2345, unit)
+
+
+@pytest.mark.parametrize("unit", sorted(KNOWN_SI))
+def test_the_units_known_to_be_si_are_pints_answer(unit):
+    """The shortcut that spares a description in SI the import of pint gives pint's own answer."""
+    assert pint_si_unit(unit) == (unit, True)
 
 
 @pytest.mark.parametrize("unit", ["-", "", "1"])

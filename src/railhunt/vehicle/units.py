@@ -5,6 +5,11 @@ and its value converted to coherent SI, the units the model computes in (kg, m, 
 spelt from the given one, each factor replaced by its coherent SI unit (``"kN/m"`` → ``"N/m"``,
 ``"t"`` → ``"kg"``, ``"deg"`` → ``"rad"``, ``"%"`` → ``"-"``); a unit that is SI already keeps
 its spelling.
+
+pint is imported only for a unit outside :data:`KNOWN_SI`, the coherent SI spellings the shipped
+descriptions use (pint's own answer for each, tested in ``tests/test_units.py``): importing pint
+and building its registry takes 1–2 s and imports dask and scipy, which a bad file's one-line
+error must not wait for (``tests/test_cli_startup.py``, docs/speed.md).
 """
 from __future__ import annotations
 
@@ -25,6 +30,12 @@ _DERIVED = {
 }
 _BASE = {"[length]": "m", "[mass]": "kg", "[time]": "s", "[current]": "A", "[temperature]": "K",
          "[substance]": "mol", "[luminosity]": "cd"}
+
+
+#: Units that pint reads as coherent SI already (no conversion, spelling kept): answered without
+#: importing pint. Each is checked against pint (``tests/test_units.py``).
+KNOWN_SI = frozenset({"m", "kg", "s", "N", "Pa", "rad", "N/m", "N s/m", "kg m^2", "m/s", "m/s^2", "1/m", "1/s",
+                      "N m", "N m/rad", "N/rad", "N s/rad", "N m s/rad", "W", "J"})
 
 
 @functools.lru_cache(maxsize=1)
@@ -77,6 +88,13 @@ def si_unit(unit: str) -> tuple[str, bool]:
     text = unit.strip()
     if text in DIMENSIONLESS:
         return "-", True
+    if text in KNOWN_SI:
+        return text, True
+    return pint_si_unit(text)
+
+
+def pint_si_unit(text: str) -> tuple[str, bool]:
+    """:func:`si_unit` by pint alone (no :data:`KNOWN_SI` shortcut)."""
     ureg = registry()
     parsed = ureg.parse_units(text)
     symbols = {}
