@@ -40,7 +40,7 @@ def test_description_file_with_set(capsys, tmp_path):
 
 
 def test_a_parameter_file_for_a_described_vehicle(capsys, tmp_path):
-    """--params FILE for any vehicle: its [parameters] table, in the description's names and units,
+    """--params FILE for any vehicle: its [parameters] table, in the description's names, values in SI,
     is what the same --set gives; --set wins over the file; mistakes are one line."""
     from railhunt.cli_vehicle import load_model
 
