@@ -200,6 +200,23 @@ def test_a_failed_run_of_the_sweep_is_neither_computed_nor_loaded(capsys, tmp_pa
     assert code in (0, None) and "(1 computed, 1 loaded)" in out, err
 
 
+def test_a_sweep_whose_every_run_fails_says_why_in_one_line(capsys, tmp_path, monkeypatch):
+    from railhunt.studies import speed_sweep
+
+    def fails(speed, **kwargs):
+        raise RuntimeError("no static equilibrium")
+
+    fails.__module__, fails.__qualname__ = speed_sweep.run_summary_task.__module__, "run_summary_task"
+    monkeypatch.setattr(speed_sweep, "run_summary_task", fails)
+    two_axle = Path(__file__).resolve().parent / "data" / "vehicles" / "two_axle.toml"
+    code, out, err = cli(capsys, "sweep", "--vehicle", two_axle, "--speeds", "30,60", "--duration", "1",
+                         "--scheduler", "serial", "--out", tmp_path)
+    assert code == 1 and "Traceback" not in err, err
+    assert out.strip() == ("railhunt sweep: failed: two-axle wagon (test), none of the 2 runs gave a result; "
+                           "the first, at 30 m/s: RuntimeError: no static equilibrium")
+    assert not (tmp_path / "sweep.nc").exists()
+
+
 def test_read_toml_names_the_file_and_the_problem(tmp_path):
     from railhunt.errors import RailhuntInputError, read_toml
 

@@ -705,6 +705,9 @@ def sweep_command(
         with bar:
             res = cli_vehicle.sweep(vehicle, out, v, duration, perturb_y, settings, dt, params=params, contact=contact,
                                     start=start, progress=lambda d, t: (count(d, t), callback(d, t)), n_workers=workers)
+    if res.status == "failed":            # no run gave a result: nothing to tabulate or draw
+        typer.echo(f"railhunt sweep: {res.message}")
+        raise SystemExit(1)
     from railhunt.fileio import write_netcdf_atomic
 
     write_netcdf_atomic(res.to_xarray(), out / "sweep.nc")

@@ -339,6 +339,12 @@ def limit_cycles(model, speeds, *, duration: float = 25.0, perturb_y: float = 0.
     status = "ok" if not sw.failed else "partial"
     res = LimitCycleResult(ds, status=status, recomputed=list(sw.recomputed), vehicle=model.name,
                            loaded=list(sw.loaded))
+    if "body" not in ds.coords:           # no run gave a result: nothing to tabulate, say why
+        first = next(iter(sw.failed.items()), (math.nan, "no result"))
+        res.status = "failed"
+        res.message = (f"failed: {model.name}, none of the {len(speeds)} runs gave a result; "
+                       f"the first, at {first[0]:g} m/s: {first[1]}")
+        return res
     onset = res.onset_speed()
     res.message = (f"{status}: {model.name}, {len(speeds)} speeds; hunting from {speed_text(onset)}"
                    if math.isfinite(onset) else f"{status}: {model.name}, {len(speeds)} speeds; no hunting found")
