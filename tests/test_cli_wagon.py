@@ -415,7 +415,7 @@ def test_the_refinements_run_at_the_given_step(monkeypatch):
         speeds.append(speed)
         return _Still(m, speed, duration, dt, jump=42.0)
 
-    monkeypatch.setattr(U, "_run", fake)          # the saddle node's runs (counted by a wrapper of it)
+    monkeypatch.setattr(U, "run", fake)
     monkeypatch.setattr(H, "run", fake)
     r = U.second_saddle_node(model, 40.0, v_max=43.0, duration=1.0, settle=1.0, escape_duration=2.0, tol=0.2,
                              dt=2.5e-4)

@@ -23,6 +23,10 @@ import numpy as np
 import typer
 
 from railhunt import cli_assess, cli_track, cli_vehicle
+from railhunt.cli_parts import output_dir as _out_dir
+from railhunt.cli_parts import positive_option as _positive
+from railhunt.cli_parts import progress_bar as _sweep_progress
+from railhunt.cli_parts import scheduler_option as _scheduler
 from railhunt.errors import RailhuntInputError
 from railhunt.report.sections import SECTIONS as REPORT_SECTIONS
 
@@ -180,16 +184,6 @@ def _load(name: str, kind: str, z_down: bool = False):
 
     # rails upright: the geometry inclines them by --inclination (0 = use as given)
     return builtin_profile(name, kind, inclination=0 if kind == "rail" else 40, z_down=z_down)
-
-
-def _out_dir(out: Path) -> Path:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise RailhuntInputError(f"{out}: cannot create output directory ({exc.strerror})") from None
-    if not out.is_dir():
-        raise RailhuntInputError(f"{out}: output path is not a directory")
-    return out
 
 
 def _fmt(v: float, digits: int = 4) -> str:
@@ -415,12 +409,6 @@ def _parameters(params: Optional[Path], settings: Optional[list[str]], contact: 
 
 
 
-def _positive(option: str, value: float, unit: str) -> float:
-    if not (np.isfinite(value) and value > 0):
-        raise RailhuntInputError(f"{option} must be > 0 [{unit}], got {value:g}")
-    return value
-
-
 _NO_CACHE_HELP = ("Compute every run, neither reading nor writing the run cache (RAILHUNT_CACHE_DIR, default "
                   "~/.cache/railhunt; same as RAILHUNT_NO_CACHE=1).")
 
@@ -436,25 +424,6 @@ def _check_dt(dt: Optional[float]) -> None:
     """--dt checked (a finite step > 0 [s]); every vehicle's studies take it."""
     if dt is not None:
         _positive("--dt", dt, "s")
-
-
-def _scheduler(stack, scheduler: Optional[str], connect_timeout: float, workers: Optional[int] = None):
-    """What the library takes as ``scheduler``: None (a local cluster), "serial", or a Client
-    connected here, before anything runs (closed with ``stack``)."""
-    _positive("--connect-timeout", connect_timeout, "s")
-    if workers is not None and workers < 1:
-        raise RailhuntInputError(f"--workers must be at least 1, got {workers}")
-    if scheduler is None or scheduler == "serial":
-        if scheduler == "serial" and workers is not None:
-            raise RailhuntInputError("--workers does not apply to --scheduler serial")
-        return scheduler
-    if workers is not None:
-        raise RailhuntInputError("--workers sizes the local cluster; a scheduler given by --scheduler has its own workers")
-    from railhunt.dynamics.sweep import connect_scheduler
-
-    client = connect_scheduler(scheduler, timeout=connect_timeout)
-    stack.callback(client.close)
-    return client
 
 
 def _runs_saved(where: Path, what: str = "runs", resumes: str = "the same command resumes"):
@@ -638,17 +607,6 @@ def _checkpoint_note(checkpoint: Path, duration: float) -> str:
     except (OSError, KeyError, ValueError):
         return "nothing saved yet"
     return f"{t:g} of {duration:g} s simulated, saved in {checkpoint}; continue with the same command and --resume"
-
-
-def _sweep_progress(label: str):
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    console = Console(stderr=True)
-    progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=console, transient=True, disable=not console.is_terminal)
-    task = progress.add_task(label, total=None)
-    return progress, (lambda done, total: progress.update(task, completed=done, total=total))
 
 
 def _save_fig(fig, path: Path):

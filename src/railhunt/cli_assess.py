@@ -10,6 +10,7 @@ from typing import Optional
 import numpy as np
 import typer
 
+from railhunt.cli_parts import output_dir, positive_option, progress_bar, scheduler_option
 from railhunt.errors import RailhuntInputError
 
 SPECTRA_NAMES = ("erri-low", "erri-high", "fra-5", "fra-6")
@@ -58,8 +59,6 @@ def assess_command(
     """EN 14363 running stability and safety over an irregular track, per speed and per bogie:
     ΣY rms and bogie-frame acceleration rms (stability), (Y/Q) 2 m, |ΣY| 2 m and ΔQ/Q0, each against
     its limit, with pass or fail."""
-    # the command line's own checks and parts (cli imports this module to register the command)
-    from railhunt.cli import _out_dir, _positive, _scheduler, _sweep_progress
     from railhunt.cli_vehicle import _settings
 
     if psd is not None and track is not None:
@@ -70,11 +69,11 @@ def assess_command(
         raise RailhuntInputError(f"--track: no file {track}")
     if seed < 0:
         raise RailhuntInputError(f"--seed must be >= 0, got {seed}")
-    _positive("--length", length, "m")
+    positive_option("--length", length, "m")
     if dt is not None:
-        _positive("--dt", dt, "s")
+        positive_option("--dt", dt, "s")
     if f0 is not None:
-        _positive("--f0", f0, "Hz")
+        positive_option("--f0", f0, "Hz")
     from railhunt.cli_track import curve_options
 
     # the checks of every command that runs in a curve (simulate, curving, critical-speed)
@@ -91,11 +90,11 @@ def assess_command(
     spec = TrackSpec(psd=None if track is not None else (psd or "erri-low"), seed=seed, length=length,
                      file=str(track) if track is not None else None, curve_radius=radius, cant=cant)
     irr = spec.irregularities()                 # a bad file or setting fails before anything runs
-    out = _out_dir(out)
+    out = output_dir(out)
     with contextlib.ExitStack() as stack:
-        sched = _scheduler(stack, scheduler, connect_timeout, workers)
+        sched = scheduler_option(stack, scheduler, connect_timeout, workers)
         # the bar of the other sweeps: on stderr, and only on a terminal, so stdout is the results
-        bar, progress = _sweep_progress(f"assess {len(v)} speeds")
+        bar, progress = progress_bar(f"assess {len(v)} speeds")
         with bar:
             res = assess(vehicle or "y25_empty", v, spec, parameters=_settings(settings) or None, dt=dt, f0=f0,
                          scheduler=sched, n_workers=workers, out_dir=out / "runs", progress=progress,

@@ -26,7 +26,7 @@ import numpy as np
 
 from railhunt.dynamics.ramp import escape_resolution
 from railhunt.studies import step as S
-from railhunt.studies.vehicle_hunting import DEFAULT_DT, leading_bodies, run as _run
+from railhunt.studies.vehicle_hunting import DEFAULT_DT, leading_bodies, run
 from railhunt.vehicle.model import VehicleModel
 
 #: A wheelset is on its flange where the contact angle of its table exceeds this [rad]: S1002 on
@@ -167,8 +167,8 @@ def second_saddle_node(model: VehicleModel, linear_speed: float, *, v_max: float
                  1.5 * float(start[0]) if start is not None else None)
     res = SecondSaddleNode(model.name, math.nan, math.nan, math.nan, status="none")
 
-    def run(model, speed, duration, **kw):     # every run counted, with the time it simulated
-        r = _run(model, speed, duration, **kw)
+    def counted(model, speed, duration, **kw):     # every run counted, with the time it simulated
+        r = run(model, speed, duration, **kw)
         res.n_runs += 1
         res.simulated_s += float(r.t[-1] - r.t[0]) if len(r.t) else 0.0
         return r
@@ -185,7 +185,7 @@ def second_saddle_node(model: VehicleModel, linear_speed: float, *, v_max: float
         v0 = linear_speed + 1.0
         pert = {f"{w.name}_y": small for w in model.description.wheelsets}
         say(f"second saddle node: the small start at {v0:.2f} m/s")
-        r = run(model, v0, settle, perturbation=pert, dt=dt)
+        r = counted(model, v0, settle, perturbation=pert, dt=dt)
         walk, states = [(v0, _max_wheelset_y(model, r))], [(v0, r.states[-1].copy())]
         what = (f"the small cycle born at the linear critical speed {linear_speed:.2f} m/s ({1e3 * small:g} mm start "
                 f"at {v0:.2f} m/s, walked up by {step:g} m/s every {duration:g} s)")
@@ -204,7 +204,7 @@ def second_saddle_node(model: VehicleModel, linear_speed: float, *, v_max: float
     while v + step <= v_max + 1e-9:
         v += step
         say(f"second saddle node: walk up, {v:.2f} m/s")
-        r = run(model, v, duration, x0=states[-1][1], dt=dt)
+        r = counted(model, v, duration, x0=states[-1][1], dt=dt)
         walk.append((v, _max_wheelset_y(model, r)))
         if walk[-1][1] >= onset:
             jump = v
@@ -231,7 +231,7 @@ def second_saddle_node(model: VehicleModel, linear_speed: float, *, v_max: float
         t, x = 0.0, start_at(speed)
         while t < escape_duration - 1e-9:
             d = min(10.0, escape_duration - t)
-            rr = run(model, speed, d, x0=x, dt=dt)
+            rr = counted(model, speed, d, x0=x, dt=dt)
             cols = [model.index(f"{w.name}_y") for w in model.description.wheelsets]
             y = np.max(np.abs(rr.states[:, cols]), axis=1)
             hit = np.nonzero(y >= onset)[0]
