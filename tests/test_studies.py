@@ -236,3 +236,13 @@ def test_sensitivity_varies_only_the_formulation_s_own_assumptions(model):
     d0 = load_parameters().contact.normal_damping
     assert rows["contact.normal_damping"][:2] == pytest.approx((0.3 * d0, 3.0 * d0))
     assert rows["contact.poisson_ratio"][:2] == (0.25, 0.30)
+
+
+def test_a_run_whose_step_is_not_shown_is_classed_by_its_motion_not_as_stopped():
+    """A "warning" run reached its end (its automatic step's accuracy not shown): it hunts like an
+    "ok" one and is not listed as stopped; a derailed run is."""
+    sw = _fake_sweep([30.0, 40.0, 50.0], [2.5, 3.0, np.nan], [6e-3, 6e-3, np.nan])
+    sw.oscillation[:, 4] = [9e-3, 9e-3, np.nan]           # bogie1 carries the largest: primary hunting
+    sw.status[:] = ["ok", "warning", "derailed"]
+    assert sw.hunting_kind() == ["primary", "primary", "stopped"]
+    assert list(sw.stopped()) == [50.0]

@@ -87,7 +87,7 @@ class PerturbedSweep:
         still be decaying after the sweep's duration (creep damping grows like 1/V); it is not
         hunting."""
         w = self.wheelset_oscillation()
-        ok = np.array([s == "ok" for s in self.status]) & np.isfinite(w)
+        ok = np.isin(self.status, ("ok", "warning")) & np.isfinite(w)       # the runs that reached their end
         above = ok & (w > threshold)
         mask = np.zeros(w.size, dtype=bool)
         if not above.any():
@@ -104,7 +104,7 @@ class PerturbedSweep:
         out = []
         hunting = self.hunting_mask()
         for k in range(self.speeds.size):
-            if self.status[k] != "ok":
+            if self.status[k] not in ("ok", "warning"):
                 out.append("stopped")
                 continue
             if not hunting[k]:
@@ -165,7 +165,7 @@ def perturbed_sweep(model, speeds, *, duration: float = 20.0, perturb_y: float =
         r = simulate_vehicle(model, float(v), duration, perturb_y=perturb_y, dt=dt)
         lay = r.layout
         bodies, wheelsets, frames, fbody = tuple(lay.bodies), tuple(lay.wheelsets), tuple(lay.frames), lay.frequency_body
-        ok = r.status == "ok"
+        ok = r.success           # "warning": it reached its end, its step's accuracy not shown (said below)
         osc, off = r.oscillation_amplitudes(WINDOW), r.offsets(WINDOW)
         rows.append(([osc[b] if ok else math.nan for b in bodies], [off[b] if ok else math.nan for b in bodies]))
         f = r.dominant_frequency(last=WINDOW) if ok else None
