@@ -227,11 +227,17 @@ def test_bad_uncertain_files_are_one_line(tmp_path, text, words):
 
 
 def test_inputs_are_checked_against_the_description():
-    u = Uncertain("k_lateral", "uniform", low=1e5, high=2e5, unit="kN/m")
-    with pytest.raises(RailhuntInputError, match="given in kN/m, the description's unit is N/m"):
-        UQ.check_inputs("wickens_wheelset", [u])
+    u = Uncertain("k_lateral", "uniform", low=1e5, high=2e5, unit="N/m")
+    with pytest.raises(RailhuntInputError, match=r"given in kg \(kg\), the description's unit is N/m"):
+        UQ.check_inputs("wickens_wheelset", [replace(u, unit="kg")])
     _, (checked,) = UQ.check_inputs("wickens_wheelset", [replace(u, unit="")])
     assert checked.unit == "N/m"
+    # another unit of the same kind is converted to the description's (SI), bounds and spread alike
+    _, (kn,) = UQ.check_inputs("wickens_wheelset", [replace(u, low=100.0, high=200.0, unit="kN/m")])
+    assert (kn.low, kn.high, kn.unit) == (pytest.approx(1e5), pytest.approx(2e5), "N/m")
+    n = Uncertain("k_lateral", "normal", mean=150.0, sd=10.0, low=100.0, unit="kN/m")
+    _, (kn,) = UQ.check_inputs("wickens_wheelset", [n])
+    assert (kn.mean, kn.sd, kn.low, kn.high) == (pytest.approx(1.5e5), pytest.approx(1e4), pytest.approx(1e5), math.inf)
 
 
 # --- the command ---------------------------------------------------------------------------------------------

@@ -549,9 +549,22 @@ def check_inputs(vehicle, inputs, settings: dict | None = None):
             raise RailhuntInputError(f"parameter '{u.name}' of {desc.name} is not a number ({node!r})")
         unit = desc.units.get(u.name, "")
         if u.unit and unit and u.unit != unit:
-            raise RailhuntInputError(f"uncertain parameter '{u.name}' is given in {u.unit}, the description's unit is {unit}")
+            u = _in_unit(u, unit)
         out.append(replace(u, unit=unit or u.unit))
     return desc, out
+
+
+def _in_unit(u, unit: str):
+    """``u`` with its numbers converted from its own unit to ``unit``, the description's (SI:
+    :func:`railhunt.vehicle.units.to_si`); a unit of another dimension is a one-line error."""
+    from railhunt.vehicle.units import to_si
+
+    where = f"uncertain parameter '{u.name}'"
+    factor, si = to_si(1.0, u.unit, where)
+    if si != unit:
+        raise RailhuntInputError(f"{where} is given in {u.unit} ({si}), the description's unit is {unit}")
+    # the units of a vehicle convert by a factor (no offsets): the bounds, the mean and the spread alike
+    return replace(u, low=u.low * factor, high=u.high * factor, mean=u.mean * factor, sd=u.sd * factor, unit=unit)
 
 
 def check_sampled_values(vehicle, inputs, samples: int, method: str, settings: dict | None = None) -> None:
