@@ -11,6 +11,7 @@ import numpy as np
 import typer
 
 from railhunt.cli_parts import output_dir, positive_option, progress_bar, scheduler_option
+from railhunt.cli_track import curve_options, parse_speeds
 from railhunt.errors import RailhuntInputError
 
 SPECTRA_NAMES = ("erri-low", "erri-high", "fra-5", "fra-6")
@@ -20,8 +21,6 @@ def _speeds(text: str, unit: str) -> list[float]:
     """'60:120:10' (start:stop:step, inclusive) or '60,80' in ``unit`` → m/s."""
     if unit not in ("m/s", "km/h"):
         raise RailhuntInputError(f"--unit must be m/s or km/h, got {unit!r}")
-    from railhunt.cli_track import parse_speeds
-
     vals = parse_speeds(text)
     if vals.size == 0 or not np.all(np.isfinite(vals) & (vals > 0)):
         raise RailhuntInputError(f"--speeds must be finite and > 0 [{unit}]")
@@ -74,8 +73,6 @@ def assess_command(
         positive_option("--dt", dt, "s")
     if f0 is not None:
         positive_option("--f0", f0, "Hz")
-    from railhunt.cli_track import curve_options
-
     # the checks of every command that runs in a curve (simulate, curving, critical-speed)
     curve = curve_options(curve_radius, cant if cant != 0.0 else None)
     radius, cant = curve if curve is not None else (math.inf, 0.0)

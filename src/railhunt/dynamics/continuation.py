@@ -898,18 +898,18 @@ def continue_branch(problem, u0, p0, *, direction: int = -1, tangent=None, ds: f
                            n_unst, data, verdict)
 
     param_step = False          # the first step is one in the parameter alone (its secant may turn)
-    if branch is not None and branch.points:
+    resumed = branch is not None and bool(branch.points)
+    branch = branch if branch is not None else Branch()
+    branch.stability_tol = stab_tol         # the points' verdicts are made at it (make_point)
+    if resumed:
         last = branch.points[-1]
         z = sc.z(last.u, last.parameter)
         lin, f, fz = sc.linearize(z)
         t = last.tangent
         ds = last.ds
         prev_wall = branch.wall_s
-        branch.stability_tol = stab_tol
     else:
-        branch = branch or Branch()
         prev_wall = 0.0
-        branch.stability_tol = stab_tol
         if first_special is not None:
             branch.special.append(first_special)
         z = sc.z(u0, p0)

@@ -11,6 +11,7 @@ import numpy as np  # noqa: E402
 
 from railhunt.plots.vehicle import BODY_STYLE, add_kmh_axis, body_name, legend_outside  # noqa: E402
 from railhunt.text import speed_pm  # noqa: E402
+from railhunt.run_status import reached_end  # noqa: E402
 
 
 def plot_limit_cycles(result, bodies=None):
@@ -26,8 +27,7 @@ def plot_limit_cycles(result, bodies=None):
         ax.plot(v, 1e3 * result.oscillation(b), "o-", ms=3, lw=1, color=colour, label=body_name(b))
         ax_o.plot(v, 1e3 * result.offset(b), "o-", ms=2.5, lw=0.8, color=colour, label=body_name(b))
     st = np.array([str(s) for s in result.dataset["status"].values])
-    # "warning": the run reached its end, its automatic step's accuracy not shown; anything else stopped
-    stopped = ~np.isin(st, ("ok", "warning"))
+    stopped = np.array([not reached_end(s) for s in st], dtype=bool)     # "warning" reached its end
     if stopped.any():
         ax.plot(v[stopped], np.zeros(stopped.sum()), "rx", ms=7, mew=1.5, label="run stopped (derailed / unloaded)")
     unshown = st == "warning"

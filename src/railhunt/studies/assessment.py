@@ -33,6 +33,7 @@ import numpy as np
 
 from railhunt.errors import RailhuntInputError
 from railhunt.standards import en14363 as E
+from railhunt.run_status import reached_end
 
 __all__ = ["CRITERIA", "TrackSpec", "AssessmentResult", "assess", "assess_speed_task", "assess_run", "bogie_units",
            "track_run"]
@@ -50,10 +51,6 @@ CRITERIA = {
 LEAD_IN = 50.0
 #: Output interval of the runs [s] (200 Hz: above twice the 20 Hz low-pass of the safety quantities).
 OUTPUT_INTERVAL = 5e-3
-#: Statuses of a run that reached the end of the section, so that its values are assessed: "warning"
-#: is a run whose automatic step's accuracy is not shown (its message says so, and so does the
-#: assessment's), not a run that stopped.
-RAN = ("ok", "warning")
 
 
 @dataclass(frozen=True)
@@ -342,14 +339,14 @@ class AssessmentResult:
 
     def speed_passes(self) -> np.ndarray:
         """(n,) bool: every assessed quantity of every bogie within its limit, and the run ran."""
-        ok = np.array([s in RAN for s in self.run_status])
+        ok = np.array([reached_end(s) for s in self.run_status], dtype=bool)
         return ok & np.all(self.passed | ~self.assessed(), axis=(1, 2)) & np.any(self.assessed(), axis=(1, 2))
 
     def failures(self) -> list[str]:
         """'criterion (bogie) at V m/s: value > limit' for every failed check."""
         out = []
         for i, v in enumerate(self.speeds):
-            if self.run_status[i] not in RAN:
+            if not reached_end(self.run_status[i]):
                 out.append(f"run at {v:g} m/s: {self.run_messages[i]}")
                 continue
             for j, b in enumerate(self.bogies):
@@ -488,7 +485,7 @@ def _collect(vehicle_name, spec, speeds, sweep, check_step: bool = False) -> Ass
                            bogies=bogies, criteria=names, values=values, limits=limits, f0=f0, run_status=status,
                            run_messages=messages, notes=notes, wall_s=wall, realtime_factor=rtf,
                            sweep_message=sweep.message, step_difference=sdiff)
-    ran = [s in RAN for s in status]
+    ran = [reached_end(s) for s in status]
     frames_missing = "bogie_acc_rms" in names and bogies and np.all(np.isnan(values[:, :, names.index("bogie_acc_rms")]))
     if not any(ran):
         res.status, res.message = "failed", f"failed: no speed ran ({messages[0] if messages else ''})"
@@ -589,7 +586,7 @@ def compare_with_straight(curved: AssessmentResult, straight: AssessmentResult) 
     """Attach the straight-track assessment to the curve's, and say in the curve's message at which
     speeds [m/s] the vehicle passes on straight track but fails in the curve (returned)."""
     curved.comparison = straight
-    ran = [st in RAN for st in curved.run_status]
+    ran = [reached_end(st) for st in curved.run_status]
     only_curve = [float(v) for v, a, b, r in zip(curved.speeds, curved.speed_passes(), straight.speed_passes(), ran)
                   if b and r and not a]
     if only_curve:

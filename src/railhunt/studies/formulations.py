@@ -22,6 +22,7 @@ import numpy as np
 
 from railhunt.errors import RailhuntInputError
 from railhunt.studies.hunting_threshold import HUNTING_THRESHOLD
+from railhunt.run_status import reached_end
 from railhunt.studies.simulate import simulate_vehicle
 from railhunt.text import speed_g
 from railhunt.vehicle import kernel as K
@@ -238,14 +239,14 @@ def compare_formulations(speed: float, params: WagonParameters | None = None, *,
     res = FormulationComparison(ds, speed)
     parts = []
     for form, ws, bg, ymax, f, hunts, st, msg in rows:
-        if st not in ("ok", "warning"):
+        if not reached_end(st):
             parts.append(f"{form} stopped: {msg}")
             continue
         if st == "warning":
             parts.append(f"{form} {msg}")
         parts.append(f"{form} {'hunts' if hunts else 'stationary'}: wheelsets {1e3 * ws:.3g} mm, bogies {1e3 * bg:.3g} mm"
                      + (f", {f:.3g} Hz" if hunts else "") + f", max |y| {1e3 * ymax:.3g} mm")
-    stopped = any(st not in ("ok", "warning") for *_, st, _ in rows)
+    stopped = any(not reached_end(st) for *_, st, _ in rows)
     below = not stopped and res.below_flange
     tail = (f"; differences: frequency {100 * res.relative_difference('frequency_hz'):.1f} %, wheelset amplitude "
             f"{100 * res.relative_difference('wheelset_oscillation'):.0f} %, bogie amplitude "

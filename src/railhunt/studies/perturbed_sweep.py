@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from railhunt.studies.hunting_threshold import HUNTING_THRESHOLD
+from railhunt.run_status import reached_end
 
 #: The averaging window of every amplitude and safety maximum [s] (the Y25 sweep's, seed Fig. 11).
 WINDOW = 5.0
@@ -87,7 +88,7 @@ class PerturbedSweep:
         still be decaying after the sweep's duration (creep damping grows like 1/V); it is not
         hunting."""
         w = self.wheelset_oscillation()
-        ok = np.isin(self.status, ("ok", "warning")) & np.isfinite(w)       # the runs that reached their end
+        ok = np.array([reached_end(s) for s in self.status], dtype=bool) & np.isfinite(w)
         above = ok & (w > threshold)
         mask = np.zeros(w.size, dtype=bool)
         if not above.any():
@@ -104,7 +105,7 @@ class PerturbedSweep:
         out = []
         hunting = self.hunting_mask()
         for k in range(self.speeds.size):
-            if self.status[k] not in ("ok", "warning"):
+            if not reached_end(self.status[k]):
                 out.append("stopped")
                 continue
             if not hunting[k]:
@@ -117,7 +118,7 @@ class PerturbedSweep:
     def stopped(self) -> dict:
         """Speed [m/s] → message of every run that stopped ("warning": it reached its end, its
         automatic step's accuracy not shown)."""
-        return {float(v): m for v, s, m in zip(self.speeds, self.status, self.message) if s not in ("ok", "warning")}
+        return {float(v): m for v, s, m in zip(self.speeds, self.status, self.message) if not reached_end(s)}
 
     def to_xarray(self):
         import xarray as xr

@@ -22,6 +22,7 @@ from railhunt import __version__
 from railhunt.fileio import jsonable, write_csv_atomic, write_netcdf_atomic, write_text_atomic
 from railhunt.text import kmh
 from railhunt.studies.outputs import OutputLayout, from_model, y25_layout
+from railhunt.run_status import reached_end
 from railhunt.vehicle import kernel as K
 from railhunt.vehicle import layout as L
 from railhunt.vehicle.layout import BODIES, body_of_state  # noqa: F401 (the studies' names for them)
@@ -109,7 +110,7 @@ class SimulationResult:
     def success(self) -> bool:
         """The run reached its end ("ok"; "warning": it did, but its automatic step's accuracy is
         not shown, as the message says)."""
-        return self.status in ("ok", "warning")
+        return reached_end(self.status)
 
     @property
     def simulated_s(self) -> float:
@@ -646,7 +647,7 @@ def simulate_vehicle(model, speed: float, duration: float, *, perturb_y: float =
     if r.step is not None and r.step.rule == "automatic" and not r.step.shown and status == "ok":
         status, message = "warning", f"warning: {message[4:]}; {r.step.note()}"
     shown_at_end = r.extra.get("end_check_passed")
-    if shown_at_end is False and status in ("ok", "warning"):
+    if shown_at_end is False and reached_end(status):
         status = "warning"
         message = (f"{message}; the step's accuracy on the settled motion is not shown: {r.options['end_check']}"
                    if message.startswith("warning") else

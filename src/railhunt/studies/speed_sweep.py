@@ -26,6 +26,7 @@ import numpy as np
 
 from railhunt.errors import RailhuntInputError, positive_values
 from railhunt.studies.hunting_threshold import HUNTING_THRESHOLD
+from railhunt.run_status import reached_end
 from railhunt.text import speed_text
 
 #: Local maxima kept per run for bifurcation diagrams.
@@ -256,7 +257,7 @@ class LimitCycleResult:
     def stopped(self) -> dict[float, str]:
         """Speed [m/s] → message of every run that stopped (derailed, unloaded a wheel, diverged)."""
         st, msg = self.dataset["status"].values, self.dataset["message"].values
-        return {float(v): str(m) for v, s, m in zip(self.speeds, st, msg) if str(s) not in ("ok", "warning")}
+        return {float(v): str(m) for v, s, m in zip(self.speeds, st, msg) if not reached_end(s)}
 
     def steps_not_shown(self) -> dict[float, str]:
         """Speed [m/s] → the step's note, for the runs whose automatic step's accuracy its check did not show."""
@@ -272,7 +273,7 @@ class LimitCycleResult:
         role = dict(zip(self.bodies, (str(r) for r in self.dataset["role"].values)))
         words = {"frame": "primary", "wheelset": "secondary", "carbody": "carbody"}
         st = self.dataset["status"].values
-        return ["diverged" if str(st[k]) not in ("ok", "warning") else b if b == "stationary" else words[role[b]]
+        return ["diverged" if not reached_end(st[k]) else b if b == "stationary" else words[role[b]]
                 for k, b in enumerate(self.dominant_bodies())]
 
     def to_xarray(self):

@@ -128,8 +128,8 @@ class StepChoice:
         return {"dt_s": self.dt, "rule": self.rule, "limit_s": self.limit, "rho_per_s": self.rho,
                 "stiffest_state": self.stiffest, "checked": self.checked, "difference": self.difference,
                 "tolerance": self.tolerance, "window_s": self.window,
-                "until_s": None if not math.isfinite(self.until) else self.until, "why": self.why, "tried": [list(p) for p in self.tried],
-                "note": self.note()}
+                "until_s": None if not math.isfinite(self.until) else self.until, "why": self.why,
+                "tried": [list(p) for p in self.tried], "note": self.note()}
 
 
 # --- sizing -------------------------------------------------------------------------------------------
@@ -298,8 +298,8 @@ def doubling_check(segment, h0: float, *, window: float, tolerance: float = CHEC
 
     h, tried, why = h0, [], ""
     for k in range(max_halvings + 1):
-        stopped = [(x, stop(x)) for x in (h, 0.5 * h) if stop(x) is not None]
         a, b = stop(h), stop(0.5 * h)
+        stopped = [(x, end) for x, end in ((h, a), (0.5 * h, b)) if end is not None]
         # the same physical event (a wheel unloads) at h and h/2, within the same output sample:
         # their motions up to it are compared as any others
         same_event = (a is not None and b is not None and a.event != 0 and a.event == b.event

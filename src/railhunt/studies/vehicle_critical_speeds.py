@@ -81,6 +81,7 @@ class VehicleCriticalSpeeds:
             return float(v) if v is not None and np.isfinite(v) else None
 
         nl, lin, fold = self.nonlinear, self.linear, self.fold
+        counts = self.run_counts()
         out = {
             "vehicle": self.vehicle,
             "status": self.status,
@@ -107,9 +108,9 @@ class VehicleCriticalSpeeds:
             "settings": dict(nl.settings),
             "runs": nl.n_runs,                  # the nonlinear critical speed's
             "simulated_s": nl.simulated_s,
-            "runs_total": sum(n for n, _ in self.run_counts().values()),     # every stage's
-            "simulated_total_s": sum(t for _, t in self.run_counts().values()),
-            "runs_by_stage": {k: {"runs": n, "simulated_s": t} for k, (n, t) in self.run_counts().items()},
+            "runs_total": sum(n for n, _ in counts.values()),     # every stage's
+            "simulated_total_s": sum(t for _, t in counts.values()),
+            "runs_by_stage": {k: {"runs": n, "simulated_s": t} for k, (n, t) in counts.items()},
             "wall_s": self.wall_s,
             "stage_wall_s": dict(self.stage_wall_s),
             "concurrent_stages": list(self.concurrent),
